@@ -1,0 +1,2 @@
+# Dreamer (V1): image reconstruction + reward + KL.
+name: dreamer

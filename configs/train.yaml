@@ -1,0 +1,33 @@
+# One run of the learner. Pick presets and override any key on the command line:
+#   python -m tia.train method=tia env=manyworld env.distractors=2 budget=smoke seed=0 run_dir=runs/x
+# Every key is documented in tia/config.py (the dataclass of the same name).
+defaults:
+  - method: dreamer
+  - env: manyworld
+  - model: ${env}_${method}   # model sizes depend on the env family and the method
+  - budget: paper
+  - _self_
+
+seed: 0
+run_dir: null
+device: cpu
+threads: 0
+
+# Learning hyper-parameters shared by every method: the original dmc config (reference section 1.11).
+agent:
+  model_lr: 6.0e-4
+  actor_lr: 8.0e-5
+  value_lr: 8.0e-5
+  adam_eps: 1.0e-7
+  grad_clip: 100.0
+  free_nats: 3.0
+  kl_scale: 1.0
+  horizon: 15
+  discount: 0.99
+  disclam: 0.95
+  expl_amount: 0.3
+  action_init_std: 5.0
+  action_mean_scale: 5.0
+  action_min_std: 1.0e-4
+  eval_samples: 100
+  imagine_starts: 0

@@ -1,0 +1,122 @@
+"""The agent: a world model of the chosen method, the shared behaviour learner, their optimisers,
+the update (all gradients first, then every step, as the original's TF semantics) and the policy."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import torch
+from torch import nn
+
+from tia.agents.behavior import Behavior
+from tia.agents.dreamer import DreamerWorldModel
+from tia.agents.inverse import InverseWorldModel
+from tia.agents.optim import OptimGroup, Optimizers
+from tia.agents.tia import TIAWorldModel
+from tia.agents.world_model import Batch, WorldModel
+from tia.config import Config, DreamerMethod, InverseMethod, TIAMethod
+from tia.models.networks import count_parameters
+from tia.models.rssm import State
+from tia.models.sizes import distractor_sizes, task_sizes
+
+
+def build_world_model(config: Config, image_shape: tuple[int, int, int], action_dim: int) -> WorldModel:
+    size, _, channels = image_shape
+    task = task_sizes(config.model)
+    method = config.method
+    if isinstance(method, DreamerMethod):
+        return DreamerWorldModel(task, config.agent, size, channels, action_dim)
+    if isinstance(method, TIAMethod):
+        return TIAWorldModel(task, distractor_sizes(config.model), config.agent, method, size, channels, action_dim)
+    if isinstance(method, InverseMethod):
+        return InverseWorldModel(task, config.agent, method, size, channels, action_dim)
+    raise TypeError(f"no world model for {method!r}")
+
+
+class PolicyState(NamedTuple):
+    """What the policy carries between steps of one episode."""
+
+    latent: State  # (1, *) task-model posterior
+    action: torch.Tensor  # (1, A) the previous action
+
+
+def preprocess_obs(obs: np.ndarray | torch.Tensor, device: torch.device | str) -> torch.Tensor:
+    """uint8 images (..., H, W, C) -> float in [-0.5, 0.5] (reference section 1.2)."""
+    return torch.as_tensor(obs, device=device).float() / 255.0 - 0.5
+
+
+class Agent(nn.Module):
+    def __init__(self, config: Config, image_shape: tuple[int, int, int], action_dim: int):
+        super().__init__()
+        self.config = config
+        self.action_dim = action_dim
+        self.world_model = build_world_model(config, image_shape, action_dim)
+        units = task_sizes(config.model).units
+        self.behavior = Behavior(self.world_model.task.feat_size, action_dim, units, config.agent)
+        agent = config.agent
+        self.groups = self.world_model.optim_groups() + [
+            OptimGroup("actor", [self.behavior.actor], agent.actor_lr),
+            OptimGroup("value", [self.behavior.value], agent.value_lr)]
+        self.optimizers = Optimizers(self.groups, agent.adam_eps, agent.grad_clip)
+        # Order of the original's updates: model (and TIA's disen, decode), actor, value.
+        self.outer_groups = [g.name for g in self.groups if g.name not in self.world_model.inner_groups]
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.parameters()).device
+
+    def parameter_counts(self) -> dict[str, int]:
+        counts = {g.name: sum(p.numel() for p in g.parameters()) for g in self.groups}
+        counts["world_model"] = count_parameters(self.world_model)
+        counts["total"] = count_parameters(self)
+        return counts
+
+    # ---- learning ------------------------------------------------------------------------------
+    def compute_gradients(self, batch: Batch) -> dict[str, float]:
+        """Every outer group's gradient at the current parameters; nothing but inner groups moves."""
+        self.optimizers.zero_grad()
+        post, metrics = self.world_model.compute_gradients(batch, self.optimizers)
+        start = post.map(lambda x: x.reshape(-1, x.shape[-1]))  # (B*T, *)
+        if self.config.agent.imagine_starts:
+            keep = torch.randperm(start.deter.shape[0], device=start.deter.device)[:self.config.agent.imagine_starts]
+            start = start.map(lambda x: x[keep])
+        metrics.update(self.behavior.compute_gradients(
+            self.world_model.task.rssm, self.world_model.reward, start, self.world_model))
+        return {k: float(v) for k, v in metrics.items()}
+
+    def apply_gradients(self) -> dict[str, float]:
+        return {f"{name}_grad_norm": self.optimizers.step(name) for name in self.outer_groups}
+
+    def update(self, batch: Batch) -> dict[str, float]:
+        metrics = self.compute_gradients(batch)
+        metrics.update(self.apply_gradients())
+        return metrics
+
+    # ---- acting --------------------------------------------------------------------------------
+    def initial_policy_state(self) -> PolicyState:
+        device = self.device
+        return PolicyState(self.world_model.task.rssm.initial(1, device), torch.zeros(1, self.action_dim, device=device))
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, state: PolicyState, explore: bool) -> tuple[np.ndarray, PolicyState]:
+        """One action for one observation (H, W, C) uint8: the actor's sample plus Gaussian noise
+        when exploring, its sample-based mode otherwise (reference section 1.10)."""
+        task = self.world_model.task
+        embed = task.encoder(preprocess_obs(obs[None], self.device))
+        latent, _ = task.rssm.obs_step(state.latent, state.action, embed)
+        dist = self.behavior.actor(task.rssm.feat(latent))
+        if explore:
+            action = dist.rsample()
+            action = (action + self.config.agent.expl_amount * torch.randn_like(action)).clamp(-1, 1)
+        else:
+            action = dist.mode(self.config.agent.eval_samples)
+        return action[0].cpu().numpy(), PolicyState(latent, action)
+
+    # ---- checkpoints ---------------------------------------------------------------------------
+    def training_state(self) -> dict:
+        return {"modules": self.state_dict(), "optimizers": self.optimizers.state_dict()}
+
+    def load_training_state(self, state: dict) -> None:
+        self.load_state_dict(state["modules"])
+        self.optimizers.load_state_dict(state["optimizers"])

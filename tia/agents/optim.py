@@ -1,0 +1,56 @@
+"""Named Adam optimisers with a global-norm clip each (reference section 1.9)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+
+@dataclass
+class OptimGroup:
+    """Parameters that one optimiser updates."""
+
+    name: str
+    modules: list[nn.Module]
+    lr: float
+
+    def parameters(self) -> list[nn.Parameter]:
+        return [p for module in self.modules for p in module.parameters()]
+
+
+class Optimizers:
+    """One Adam per group (TF's betas; TF's epsilon value, applied PyTorch-style: see docs/deviations.md)."""
+
+    def __init__(self, groups: list[OptimGroup], eps: float, clip: float):
+        self.clip = clip
+        self.params = {g.name: g.parameters() for g in groups}
+        self.adams = {g.name: torch.optim.Adam(self.params[g.name], lr=g.lr, betas=(0.9, 0.999), eps=eps)
+                      for g in groups}
+        seen: set[int] = set()
+        for name, params in self.params.items():
+            shared = seen & {id(p) for p in params}
+            if shared:
+                raise ValueError(f"optimiser group '{name}' shares parameters with an earlier group")
+            seen |= {id(p) for p in params}
+
+    def zero_grad(self, name: str | None = None) -> None:
+        for group in [name] if name else self.adams:
+            self.adams[group].zero_grad(set_to_none=True)
+
+    def step(self, name: str) -> float:
+        """Clip the group's gradients to the global norm and take one Adam step; returns the pre-clip norm."""
+        params = [p for p in self.params[name] if p.grad is not None]
+        if not params:
+            return 0.0
+        norm = torch.nn.utils.clip_grad_norm_(params, self.clip)
+        self.adams[name].step()
+        return float(norm)
+
+    def state_dict(self) -> dict:
+        return {name: adam.state_dict() for name, adam in self.adams.items()}
+
+    def load_state_dict(self, state: dict) -> None:
+        for name, adam in self.adams.items():
+            adam.load_state_dict(state[name])

@@ -1,0 +1,115 @@
+"""What every world model shares: the batch contract, the encoder+RSSM "latent model", reward terms."""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Iterator, NamedTuple
+
+import torch
+from torch import nn
+
+from tia.agents.optim import OptimGroup, Optimizers
+from tia.config import AgentConfig
+from tia.models.distributions import HALF_LOG_2PI, diag_gaussian_entropy, unit_normal_log_prob
+from tia.models.networks import MLP, ConvEncoder
+from tia.models.rssm import RSSM, State
+
+REWARD_LAYERS = 2
+
+
+class Batch(NamedTuple):
+    """Training sequences. Index t holds (o_t, a_{t-1}, r_t): the action stored with an observation
+    is the one that led into it (reference section 1.2)."""
+
+    obs: torch.Tensor  # (B, T, H, W, C) float in [-0.5, 0.5]
+    action: torch.Tensor  # (B, T, A)
+    reward: torch.Tensor  # (B, T)
+
+
+@contextlib.contextmanager
+def frozen(*modules: nn.Module) -> Iterator[None]:
+    """Build graphs that pass gradients *through* these modules without computing gradients *for* them."""
+    params = [p for m in modules for p in m.parameters() if p.requires_grad]
+    for p in params:
+        p.requires_grad_(False)
+    try:
+        yield
+    finally:
+        for p in params:
+            p.requires_grad_(True)
+
+
+class LatentModel(nn.Module):
+    """Conv encoder + RSSM: one "model" of the paper (Dreamer has one, TIA two)."""
+
+    def __init__(self, depth: int, deter: int, stoch: int, image_size: int, channels: int, action_dim: int):
+        super().__init__()
+        self.encoder = ConvEncoder(depth, image_size, channels)
+        self.rssm = RSSM(stoch, deter, deter, action_dim, self.encoder.out_dim)
+
+    @property
+    def feat_size(self) -> int:
+        return self.rssm.feat_size
+
+    def observe(self, obs: torch.Tensor, action: torch.Tensor) -> tuple[State, State, torch.Tensor]:
+        """Posterior and prior states (B, T, *) and posterior features (B, T, F)."""
+        post, prior = self.rssm.observe(self.encoder(obs), action)
+        return post, prior, self.rssm.feat(post)
+
+    @staticmethod
+    def kl_terms(post: State, prior: State, free_nats: float, prefix: str = "") -> tuple[torch.Tensor, dict]:
+        """Free nats on the batch-mean KL, as the original: below ``free_nats`` no KL gradient flows."""
+        kl = RSSM.kl(post, prior).mean()
+        metrics = {f"{prefix}kl": kl.detach(), f"{prefix}prior_ent": diag_gaussian_entropy(prior.std).mean().detach(),
+                   f"{prefix}post_ent": diag_gaussian_entropy(post.std).mean().detach()}
+        return kl.clamp(min=free_nats), metrics
+
+
+class WorldModel(nn.Module):
+    """Base class. ``task`` and ``reward`` drive acting and imagination; subclasses add their losses.
+
+    Contract of :meth:`compute_gradients`: given a batch, leave in ``.grad`` of every parameter of
+    the *outer* optimiser groups the gradient of that group's loss, at the current parameter values
+    (no outer parameter moves), step the *inner* groups itself, and return the detached task
+    posterior for imagination plus scalar metrics.
+    """
+
+    inner_groups: tuple[str, ...] = ()
+    task: LatentModel
+    reward: MLP
+
+    def __init__(self, agent: AgentConfig):
+        super().__init__()
+        self.agent_config = agent
+        # Running mean of every reward seen in training batches: the "mean predictor" of the paper's
+        # reward-dissociation figure (Fig. 8).
+        self.register_buffer("reward_sum", torch.zeros((), dtype=torch.float64))
+        self.register_buffer("reward_count", torch.zeros((), dtype=torch.float64))
+
+    def optim_groups(self) -> list[OptimGroup]:
+        raise NotImplementedError
+
+    def compute_gradients(self, batch: Batch, optimizers: Optimizers) -> tuple[State, dict]:
+        raise NotImplementedError
+
+    def reconstruct(self, batch: Batch) -> dict[str, torch.Tensor]:
+        """Images for the rendering figures, each (B, T, H, W, C) in [-0.5, 0.5] (masks in [0, 1])."""
+        raise NotImplementedError
+
+    def reward_terms(self, feat: torch.Tensor, reward: torch.Tensor) -> tuple[torch.Tensor, dict]:
+        """Task reward log-likelihood, and the NLLs of the task head and of the running-mean predictor."""
+        reward_ll = unit_normal_log_prob(reward, self.reward(feat).squeeze(-1), 0).mean()
+        metrics = {"reward_loss": -reward_ll.detach(), "mean_predictor_loss": self._mean_predictor_nll(reward)}
+        return reward_ll, metrics
+
+    @torch.no_grad()
+    def _mean_predictor_nll(self, reward: torch.Tensor) -> torch.Tensor:
+        mean = self.reward_sum / self.reward_count.clamp(min=1)
+        nll = (0.5 * (reward.double() - mean) ** 2).mean() + HALF_LOG_2PI
+        self.reward_sum += reward.double().sum()
+        self.reward_count += reward.numel()
+        return nll.float()
+
+
+def reward_head(feat_size: int, units: int) -> MLP:
+    return MLP(feat_size, 1, units, REWARD_LAYERS)

@@ -1,0 +1,333 @@
+"""The typed configuration of one run, and its composition from the YAML presets in ``configs/``.
+
+A run is described by one resolved :class:`Config`. YAML files under ``configs/`` (Hydra config
+groups ``method``, ``env``, ``model``, ``budget``) provide the values; :func:`compose` merges a preset
+choice with command-line overrides, and :func:`from_dict` checks every key and value against the
+dataclasses below, so a typo fails with the valid choices before any work starts.
+
+Units: every schedule key counts *env steps* (simulator control steps, what the paper reports);
+one agent step is ``env.action_repeat`` env steps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+import types
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, Union
+
+
+class ConfigError(ValueError):
+    """A config key or value that is not valid; the message names it and the valid choices."""
+
+
+# ---- environments --------------------------------------------------------------------------------
+@dataclass(kw_only=True)
+class ManyWorldConfig:
+    """ManyWorld (ours, see :mod:`tia.envs.manyworld`): 32x32x3, a target block, a goal, distractors."""
+
+    name: Literal["manyworld"] = "manyworld"
+    distractors: int  # distractor blocks, 0..3 ("1 distractor" = one block besides the target)
+    image_size: int  # square observation size in pixels
+    time_limit: int  # env steps per episode
+    action_repeat: int  # env steps per agent decision (rewards summed)
+
+
+EnvConfig = Union[ManyWorldConfig]
+ENV_CONFIGS: dict[str, type] = {"manyworld": ManyWorldConfig}
+
+
+# ---- methods -------------------------------------------------------------------------------------
+@dataclass(kw_only=True)
+class DreamerMethod:
+    """Dreamer (V1): one world model trained on image reconstruction, reward and KL."""
+
+    name: Literal["dreamer"] = "dreamer"
+
+
+@dataclass(kw_only=True)
+class TIAMethod:
+    """TIA: task and distractor world models, mask-mixed joint decoder, adversarial reward head."""
+
+    name: Literal["tia"] = "tia"
+    lambda_radv: float  # weight of the adversary's reward log-likelihood in the distractor loss
+    lambda_os: float  # weight of the distractor-only reconstruction in the distractor loss
+    adversary_iters: int  # Adam steps of the adversarial reward head per update (num_reward_opt_iters)
+    adversary_lr: float  # learning rate of the adversarial reward head (disen_reward_lr)
+    disen_kl_scale: float  # weight of the distractor model's KL term
+    reward_scale: float  # weight of the task reward log-likelihood
+
+
+@dataclass(kw_only=True)
+class InverseMethod:
+    """Dreamer-Inverse: the image decoder replaced by an inverse-dynamics head on (s_t, s_t+1)."""
+
+    name: Literal["inverse"] = "inverse"
+    # "original": predict action[t], the action that led *into* o_t, as the original code does
+    # (reference section 3: it is an input of s_t, so the head can read it from s_t alone);
+    # "corrected": predict action[t+1], the action that connects s_t to s_t+1.
+    inverse_target: Literal["original", "corrected"]
+
+
+MethodConfig = Union[DreamerMethod, TIAMethod, InverseMethod]
+METHOD_CONFIGS: dict[str, type] = {"dreamer": DreamerMethod, "tia": TIAMethod, "inverse": InverseMethod}
+
+
+# ---- networks, learning, budget ------------------------------------------------------------------
+@dataclass(kw_only=True)
+class ModelConfig:
+    """Network sizes. For TIA, cnn_depth/deter/stoch size the task model and disen_* the distractor model."""
+
+    cnn_depth: int  # conv channel multiplier d: layers have d, 2d, 4d, 8d channels
+    deter: int  # GRU (deterministic) state size; the RSSM's hidden layers have the same width
+    stoch: int  # Gaussian stochastic state size
+    units: int  # width of the reward, value, actor and inverse MLPs
+    disen_cnn_depth: int | None = None  # TIA only: distractor encoder/decoder depth
+    disen_deter: int | None = None  # TIA only: distractor GRU size
+    disen_stoch: int | None = None  # TIA only: distractor stochastic size
+    width: float  # multiplies every width above (model-capacity experiment); params grow ~ width^2
+
+
+@dataclass(kw_only=True)
+class AgentConfig:
+    """Learning hyper-parameters shared by every method (reference section 1.11)."""
+
+    model_lr: float  # world-model Adam learning rate (TIA: task, distractor and decoder groups)
+    actor_lr: float
+    value_lr: float
+    adam_eps: float  # TF/Keras default epsilon
+    grad_clip: float  # global-norm clip, per optimiser
+    free_nats: float  # applied to the batch-mean KL, as the original
+    kl_scale: float
+    horizon: int  # imagination horizon
+    discount: float
+    disclam: float  # lambda of the lambda-returns
+    expl_amount: float  # std of the additive Gaussian exploration noise while collecting
+    action_init_std: float  # tanh-normal actor: initial std before the tanh
+    action_mean_scale: float  # tanh-normal actor: mean = scale * tanh(raw / scale)
+    action_min_std: float
+    eval_samples: int  # evaluation action = most likely of this many actor samples ("mode")
+    imagine_starts: int  # imagination start states per update (0: every posterior state of the batch)
+
+
+@dataclass(kw_only=True)
+class BudgetConfig:
+    """How much to collect and train (all schedule keys in env steps)."""
+
+    steps: int  # env steps to collect with the training env
+    prefill: int  # env steps of uniform random actions before training starts
+    pretrain: int  # updates at the first training trigger
+    train_every: int  # env steps between training phases
+    train_steps: int  # updates per training phase
+    batch_size: int  # sequences per batch
+    batch_length: int  # agent steps per sequence
+    eval_every: int  # env steps between evaluations
+    eval_episodes: int  # episodes per evaluation (deterministic policy)
+    log_every: int  # env steps between metric lines
+    checkpoint_every: int  # env steps between checkpoints (always at an episode boundary)
+    media_every: int  # env steps between reconstruction dumps (0: only at the end)
+
+
+@dataclass(kw_only=True)
+class Config:
+    """One run: what to train, on what, for how long, with which seed."""
+
+    method: MethodConfig
+    env: EnvConfig
+    model: ModelConfig
+    agent: AgentConfig
+    budget: BudgetConfig
+    seed: int
+    run_dir: str | None  # where the run lives; not part of the run's identity
+    device: str  # "cpu", "cuda" or "auto"; not part of the run's identity
+    threads: int  # torch intra-op threads (0: torch's default); not part of the run's identity
+
+
+#: Keys that say where and how a run executes, not what it computes.
+EXECUTION_KEYS = ("run_dir", "device", "threads")
+TAGGED_UNIONS = {"method": METHOD_CONFIGS, "env": ENV_CONFIGS}
+
+
+# ---- validation ----------------------------------------------------------------------------------
+def _check_value(value: Any, annotation: Any, key: str) -> Any:
+    origin = typing.get_origin(annotation)
+    if origin is Literal:
+        choices = typing.get_args(annotation)
+        if value not in choices:
+            raise ConfigError(f"invalid value {value!r} for '{key}'; valid choices: {', '.join(map(str, choices))}")
+        return value
+    if origin in (Union, types.UnionType):
+        arms = typing.get_args(annotation)
+        if value is None and type(None) in arms:
+            return None
+        return _check_value(value, next(a for a in arms if a is not type(None)), key)
+    if annotation is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"'{key}' must be true or false, got {value!r}")
+        return value
+    if annotation is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"'{key}' must be an integer, got {value!r}")
+        return value
+    if annotation is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"'{key}' must be a number, got {value!r}")
+        return float(value)
+    if annotation is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"'{key}' must be a string, got {value!r}")
+        return value
+    raise TypeError(f"unsupported annotation {annotation!r} for '{key}'")
+
+
+def _build(cls: type, values: dict[str, Any], prefix: str) -> Any:
+    if not isinstance(values, dict):
+        raise ConfigError(f"'{prefix.rstrip('.')}' must be a mapping, got {values!r}")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(values) - set(names))
+    if unknown:
+        raise ConfigError(f"unknown config key '{prefix}{unknown[0]}'; valid keys: {', '.join(names)}")
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        name, key = f.name, prefix + f.name
+        if name not in values:
+            if f.default is dataclasses.MISSING:
+                raise ConfigError(f"missing config key '{key}'")
+            continue
+        if name in TAGGED_UNIONS and cls is Config:
+            kwargs[name] = _build_tagged(values[name], TAGGED_UNIONS[name], key)
+        elif dataclasses.is_dataclass(hints[name]):
+            kwargs[name] = _build(hints[name], values[name], key + ".")
+        else:
+            kwargs[name] = _check_value(values[name], hints[name], key)
+    return cls(**kwargs)
+
+
+def _build_tagged(values: Any, registry: dict[str, type], key: str) -> Any:
+    if not isinstance(values, dict) or "name" not in values:
+        raise ConfigError(f"'{key}' needs a 'name'; valid choices: {', '.join(registry)}")
+    name = values["name"]
+    if name not in registry:
+        raise ConfigError(f"unknown {key} {name!r}; valid choices: {', '.join(registry)}")
+    return _build(registry[name], values, key + ".")
+
+
+def from_dict(values: dict[str, Any]) -> Config:
+    """Validated :class:`Config` from a plain (resolved) mapping, e.g. a run's ``config.yaml``."""
+    config = _build(Config, values, "")
+    _check_consistency(config)
+    return config
+
+
+def _check_consistency(config: Config) -> None:
+    budget = config.budget
+    positive = {"budget.steps": budget.steps, "budget.train_every": budget.train_every,
+                "budget.batch_size": budget.batch_size, "budget.batch_length": budget.batch_length,
+                "budget.eval_every": budget.eval_every, "budget.log_every": budget.log_every,
+                "budget.checkpoint_every": budget.checkpoint_every, "agent.horizon": config.agent.horizon,
+                "env.action_repeat": config.env.action_repeat, "model.width": config.model.width}
+    for key, value in positive.items():
+        if value <= 0:
+            raise ConfigError(f"'{key}' must be positive, got {value}")
+    episode_agent_steps = config.env.time_limit // config.env.action_repeat
+    if budget.batch_length > episode_agent_steps + 1:
+        raise ConfigError(f"'budget.batch_length' ({budget.batch_length}) exceeds an episode "
+                          f"({episode_agent_steps + 1} stored agent steps)")
+    if budget.prefill < config.env.time_limit:
+        raise ConfigError(f"'budget.prefill' ({budget.prefill}) must cover at least one episode "
+                          f"(env.time_limit = {config.env.time_limit})")
+    if config.device not in ("cpu", "cuda", "auto") and not config.device.startswith("cuda:"):
+        raise ConfigError(f"invalid value {config.device!r} for 'device'; valid choices: cpu, cuda, cuda:N, auto")
+    distractor_keys = [k for k in ("disen_cnn_depth", "disen_deter", "disen_stoch")
+                       if getattr(config.model, k) is None]
+    if isinstance(config.method, TIAMethod) and distractor_keys:
+        raise ConfigError(f"TIA needs 'model.{distractor_keys[0]}' (the distractor model's size)")
+    if not isinstance(config.method, TIAMethod) and len(distractor_keys) < 3:
+        raise ConfigError(f"'model.disen_*' only applies to method tia, not {config.method.name}")
+    if isinstance(config.env, ManyWorldConfig) and not 0 <= config.env.distractors <= 3:
+        raise ConfigError(f"'env.distractors' must be in 0..3, got {config.env.distractors}")
+
+
+def to_dict(config: Config) -> dict[str, Any]:
+    """Plain mapping of a config (what ``config.yaml`` holds)."""
+    return dataclasses.asdict(config)
+
+
+def identity(config: Config) -> dict[str, Any]:
+    """The part of a config that determines a run's results (no paths, no execution settings)."""
+    values = to_dict(config)
+    for key in EXECUTION_KEYS:
+        values.pop(key)
+    return values
+
+
+# ---- composition from configs/ -------------------------------------------------------------------
+def config_dir() -> Path:
+    """The ``configs/`` folder: ``$TIA_CONFIG_DIR`` or the one beside this package in the checkout."""
+    path = Path(os.environ.get("TIA_CONFIG_DIR", Path(__file__).resolve().parents[1] / "configs"))
+    if not (path / "train.yaml").is_file():
+        raise ConfigError(f"no configs/train.yaml under {path}; set TIA_CONFIG_DIR to the project's configs folder")
+    return path
+
+
+def compose(overrides: list[str] | tuple[str, ...] = (), config_name: str = "train") -> dict[str, Any]:
+    """Resolved mapping for ``configs/<config_name>.yaml`` with Hydra ``key=value`` overrides applied.
+
+    Raises :class:`ConfigError` naming the bad key or option and the valid choices.
+    """
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.errors import ConfigCompositionException, MissingConfigException
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    def run(overrides: list[str]) -> dict[str, Any]:
+        GlobalHydra.instance().clear()
+        try:
+            with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+                return OmegaConf.to_container(hydra_compose(config_name=config_name, overrides=overrides),
+                                              resolve=True)  # type: ignore[return-value]
+        finally:
+            GlobalHydra.instance().clear()
+
+    try:
+        return run(list(overrides))
+    except MissingConfigException as error:
+        raise ConfigError(_explain_missing_option(str(error))) from None
+    except (ConfigCompositionException, OmegaConfBaseException) as error:
+        cause = error.__cause__
+        if cause is None or "not in struct" not in str(cause):
+            raise ConfigError(" ".join(str(error).split()) + (f" ({cause})" if cause else "")) from None
+        key = getattr(cause, "full_key", "")
+        parent, _, _ = key.rpartition(".")
+        # List what the chosen presets do define, by composing with the preset choices alone.
+        choices = [o for o in overrides if "." not in o.split("=", 1)[0] and o.split("=", 1)[0] != key]
+        node: Any = run(choices)
+        for part in [p for p in parent.split(".") if p]:
+            node = node.get(part, {}) if isinstance(node, dict) else {}
+        valid = ", ".join(node) if isinstance(node, dict) else ""
+        raise ConfigError(f"unknown config key '{key}'; valid keys under '{parent or 'top level'}': {valid}") from None
+
+
+def _explain_missing_option(message: str) -> str:
+    """Hydra's "Could not find 'method/foo' ... Available options in 'method': a b" in one line."""
+    missing = re.search(r"Could not find '([^']+)'", message)
+    options = re.search(r"Available options in '[^']+':(.*?)(Config search path|$)", message, re.S)
+    if not missing:
+        return " ".join(message.split())
+    group, _, option = missing.group(1).rpartition("/")
+    if options:
+        return (f"unknown {group} preset '{option}'; valid choices: "
+                f"{', '.join(options.group(1).split())} (files under configs/{group}/)")
+    return f"no config '{missing.group(1)}' under configs/"
+
+
+def load(overrides: list[str] | tuple[str, ...] = ()) -> Config:
+    """Compose and validate in one go: what ``python -m tia.train <overrides>`` runs."""
+    return from_dict(compose(overrides))

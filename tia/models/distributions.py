@@ -1,0 +1,63 @@
+"""The few distributions Dreamer V1 needs, as plain tensor functions (reference sections 1.6-1.8).
+
+Unit-variance Normals model images, rewards, values and inverse-model actions; diagonal Gaussians
+are the RSSM states; a tanh-transformed Normal is the actor.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+
+HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
+#: TF-probability's tanh bijector clips |y| to this before atanh.
+TANH_CLIP = 0.99999997
+
+
+def unit_normal_log_prob(x: torch.Tensor, mean: torch.Tensor, event_dims: int) -> torch.Tensor:
+    """log N(x; mean, 1) summed over the last ``event_dims`` dims (constant included, as the original)."""
+    log_prob = -0.5 * (x - mean) ** 2 - HALF_LOG_2PI
+    return log_prob.sum(dim=tuple(range(-event_dims, 0))) if event_dims else log_prob
+
+
+def diag_gaussian_kl(mean1: torch.Tensor, std1: torch.Tensor, mean2: torch.Tensor,
+                     std2: torch.Tensor) -> torch.Tensor:
+    """KL(N(mean1, std1) || N(mean2, std2)) summed over the last dim."""
+    var_ratio = (std1 / std2) ** 2
+    mahalanobis = ((mean1 - mean2) / std2) ** 2
+    return 0.5 * (var_ratio + mahalanobis - 1 - torch.log(var_ratio)).sum(-1)
+
+
+def diag_gaussian_entropy(std: torch.Tensor) -> torch.Tensor:
+    return (0.5 + HALF_LOG_2PI + torch.log(std)).sum(-1)
+
+
+class TanhNormal:
+    """Independent Normal(mean, std) over the last dim pushed through tanh (the Dreamer actor)."""
+
+    def __init__(self, mean: torch.Tensor, std: torch.Tensor):
+        self.mean, self.std = mean, std  # (*B, A)
+
+    def rsample(self, shape: tuple[int, ...] = ()) -> torch.Tensor:
+        noise = torch.randn(shape + self.mean.shape, dtype=self.mean.dtype, device=self.mean.device)
+        return torch.tanh(self.mean + self.std * noise)
+
+    def log_prob(self, y: torch.Tensor) -> torch.Tensor:
+        y = y.clamp(-TANH_CLIP, TANH_CLIP)
+        x = torch.atanh(y)
+        base = -0.5 * ((x - self.mean) / self.std) ** 2 - torch.log(self.std) - HALF_LOG_2PI
+        # log|d tanh(x)/dx| = log(1 - tanh(x)^2), in the numerically stable form TF uses.
+        log_det = 2.0 * (math.log(2.0) - x - F.softplus(-2.0 * x))
+        return (base - log_det).sum(-1)
+
+    def mode(self, samples: int) -> torch.Tensor:
+        """The most likely of ``samples`` draws, as the original's sample-based mode."""
+        draws = self.rsample((samples,))  # (samples, *B, A)
+        best = self.log_prob(draws).argmax(0)  # (*B,)
+        return torch.gather(draws, 0, best[None, ..., None].expand(1, *draws.shape[1:])).squeeze(0)
+
+    def entropy(self, samples: int) -> torch.Tensor:
+        """Monte-Carlo entropy estimate (logging only)."""
+        return -self.log_prob(self.rsample((samples,))).mean(0)

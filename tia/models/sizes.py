@@ -1,0 +1,36 @@
+"""Layer widths of one run after the width multiplier."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tia.config import ModelConfig
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """Widths of one latent model (a Dreamer model, or one half of TIA) and its MLP heads."""
+
+    cnn_depth: int
+    deter: int
+    stoch: int
+    units: int
+
+
+def _scale(value: int, width: float) -> int:
+    return max(1, round(value * width))
+
+
+def task_sizes(model: ModelConfig) -> Sizes:
+    w = model.width
+    return Sizes(_scale(model.cnn_depth, w), _scale(model.deter, w), _scale(model.stoch, w), _scale(model.units, w))
+
+
+def distractor_sizes(model: ModelConfig) -> Sizes:
+    """TIA's distractor model; errors name the missing keys."""
+    missing = [k for k in ("disen_cnn_depth", "disen_deter", "disen_stoch") if getattr(model, k) is None]
+    if missing:
+        raise ValueError(f"TIA needs model.{', model.'.join(missing)} (the distractor model's sizes)")
+    w = model.width
+    return Sizes(_scale(model.disen_cnn_depth, w), _scale(model.disen_deter, w), _scale(model.disen_stoch, w),
+                 _scale(model.units, w))

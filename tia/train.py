@@ -1,0 +1,334 @@
+"""Train one run into one run directory; calling it again on the same directory resumes it.
+
+    python -m tia.train method=tia env=manyworld env.distractors=2 seed=0 run_dir=runs/tia_mw2 [key=value ...]
+
+Schedule (all in env steps, reference section 1.1): uniform random episodes until ``prefill``; then
+episodes of the exploring policy, with ``pretrain`` updates at the first training trigger and
+``train_steps`` updates every ``train_every`` env steps after it; ``eval_episodes`` deterministic
+episodes every ``eval_every`` env steps and once more at the end; a metrics line every
+``log_every``; a checkpoint every ``checkpoint_every`` (at an episode boundary), at the end, and
+when ``should_stop`` asks for it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+from tia.agents.agent import Agent, preprocess_obs
+from tia.agents.world_model import Batch
+from tia.config import Config, ConfigError, from_dict, identity, load, to_dict
+from tia.envs import make_env
+from tia.envs.policies import RandomPolicy
+from tia.media import write_reconstructions
+from tia.provenance import Provenance
+from tia.replay import Replay
+from tia.rollout import (EVAL_EPISODES, MEDIA_BATCHES, REPLAY_SAMPLING, TRAIN_EPISODES, AgentPolicy, derive_seed,
+                         episode_return, run_episode)
+from tia.rundir import (CHECKPOINT, CONFIG, DONE, atomic_torch_save, atomic_write_json, is_done, read_config,
+                        write_metrics, write_yaml)
+
+
+@dataclass
+class LoopState:
+    """Counters and log accumulators; saved in every checkpoint so that a resumed run repeats exactly."""
+
+    env_steps: int = 0
+    episodes: int = 0
+    updates: int = 0
+    evaluations: int = 0
+    next_train: int = 0
+    next_eval: int = 0
+    next_log: int = 0
+    next_checkpoint: int = 0
+    next_media: int = 0
+    pretrained: bool = False
+    wall_time: float = 0.0  # seconds spent in train() across sessions
+    last_eval_return: float | None = None
+    last_eval_step: int = -1
+    train_returns: list[float] = field(default_factory=list)  # since the last metrics line
+    update_sums: dict[str, float] = field(default_factory=dict)  # since the last metrics line
+    update_count: int = 0
+    metrics: list[dict[str, Any]] = field(default_factory=list)  # every metrics line so far
+
+
+def select_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"device '{name}' requested but CUDA is not available here")
+    return torch.device(name)
+
+
+def to_batch(arrays: dict[str, np.ndarray], device: torch.device) -> Batch:
+    return Batch(obs=preprocess_obs(arrays["obs"], device), action=torch.as_tensor(arrays["action"], device=device),
+                 reward=torch.as_tensor(arrays["reward"], device=device))
+
+
+def _prepare_run_dir(run_dir: Path, config: Config) -> None:
+    """Write config.yaml, or check that the one there describes the same run."""
+    path = run_dir / CONFIG
+    if path.exists():
+        existing = identity(from_dict(read_config(run_dir)))
+        wanted = identity(config)
+        if existing != wanted:
+            diff = _first_difference(existing, wanted)
+            raise ConfigError(f"{run_dir} holds a different run ({diff}); use another run_dir or delete it")
+    write_yaml(path, to_dict(config))
+
+
+def _first_difference(a: Any, b: Any, prefix: str = "") -> str:
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b)):
+            if a.get(key) != b.get(key):
+                return _first_difference(a.get(key), b.get(key), f"{prefix}{key}.")
+    return f"'{prefix.rstrip('.')}' is {a!r} there, {b!r} here"
+
+
+class Trainer:
+    """State of one training session; :func:`train` is the entry point."""
+
+    def __init__(self, config: Config, run_dir: Path, progress: bool):
+        self.config, self.run_dir = config, run_dir
+        budget = config.budget
+        if config.threads:
+            torch.set_num_threads(config.threads)
+        self.device = select_device(config.device)
+        torch.manual_seed(config.seed)
+        self.env, self.eval_env = make_env(config.env), make_env(config.env)
+        obs_shape = self.env.observation_space.shape
+        self.agent = Agent(config, obs_shape, self.env.action_space.shape[0]).to(self.device)
+        self.replay = Replay(run_dir / "replay")
+        self.sampler = np.random.default_rng(derive_seed(config.seed, REPLAY_SAMPLING))
+        self.loop = LoopState(next_train=budget.prefill, next_eval=budget.prefill,
+                              next_log=budget.log_every, next_checkpoint=budget.checkpoint_every,
+                              next_media=budget.media_every or budget.steps)
+        self._restore()
+        counts = self.agent.parameter_counts()
+        print(f"{config.method.name} on {config.env.name}: parameters "
+              + ", ".join(f"{k} {v:,}" for k, v in counts.items()), file=sys.stderr)
+        env_info = getattr(self.env.unwrapped, "provenance", dict)()
+        self.provenance = Provenance(run_dir, config, counts, env_info)
+        self.provenance.start_session(self.loop.env_steps, self.loop.updates, str(self.device))
+        self._session_env_steps = self.loop.env_steps
+        self.progress = _Progress(budget.steps, self.loop.env_steps, enabled=progress)
+        self._session_start = self._session_wall_start = time.perf_counter()
+        self._session_updates = 0
+        self._update_time = 0.0
+
+    # ---- checkpoints ---------------------------------------------------------------------------
+    def _restore(self) -> None:
+        path = self.run_dir / CHECKPOINT
+        if not path.exists():
+            self.replay.restore(0)  # a crash before the first checkpoint: start over
+            return
+        state = torch.load(path, map_location=self.device, weights_only=False)
+        self.agent.load_training_state(state["agent"])
+        self.loop = LoopState(**state["loop"])
+        torch.set_rng_state(state["rng"]["torch"])
+        if state["rng"].get("cuda") is not None and torch.cuda.is_available():
+            torch.cuda.set_rng_state_all(state["rng"]["cuda"])
+        self.sampler.bit_generator.state = state["rng"]["sampler"]
+        self.replay.restore(self.loop.episodes)
+        write_metrics(self.run_dir, self.loop.metrics)  # drop lines logged after the checkpoint
+
+    def checkpoint(self) -> None:
+        self._account_time()
+        rng = {"torch": torch.get_rng_state(), "sampler": self.sampler.bit_generator.state,
+               "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None}
+        atomic_torch_save(self.run_dir / CHECKPOINT, {"agent": self.agent.training_state(),
+                                                      "loop": dataclasses.asdict(self.loop), "rng": rng})
+
+    def _account_time(self) -> None:
+        now = time.perf_counter()
+        self.loop.wall_time += now - self._session_start
+        self._session_start = now
+
+    # ---- collection and updates ----------------------------------------------------------------
+    def _after_step(self) -> None:
+        loop, budget = self.loop, self.config.budget
+        loop.env_steps += self.config.env.action_repeat
+        if loop.env_steps >= loop.next_train and loop.env_steps > budget.prefill:
+            updates = budget.train_steps if loop.pretrained else budget.pretrain
+            self.train_phase(updates)
+            loop.pretrained = True
+            while loop.next_train <= loop.env_steps:
+                loop.next_train += budget.train_every
+            self.progress.update(loop.env_steps, self)
+
+    def train_phase(self, updates: int) -> None:
+        budget = self.config.budget
+        start = time.perf_counter()
+        for _ in range(updates):
+            batch = to_batch(self.replay.sample(budget.batch_size, budget.batch_length, self.sampler), self.device)
+            metrics = self.agent.update(batch)
+            for key, value in metrics.items():
+                self.loop.update_sums[key] = self.loop.update_sums.get(key, 0.0) + value
+            self.loop.update_count += 1
+            self.loop.updates += 1
+        self._update_time += time.perf_counter() - start
+        self._session_updates += updates
+
+    def collect_episode(self) -> None:
+        loop = self.loop
+        exploring = loop.env_steps >= self.config.budget.prefill
+        policy = AgentPolicy(self.agent, explore=True) if exploring else RandomPolicy()
+        episode = run_episode(self.env, policy, derive_seed(self.config.seed, TRAIN_EPISODES, loop.episodes),
+                              after_step=self._after_step)
+        self.replay.add(episode)
+        loop.episodes += 1
+        loop.train_returns.append(episode_return(episode))
+        self.progress.update(loop.env_steps, self)
+
+    def evaluate(self) -> None:
+        loop, cfg = self.loop, self.config
+        policy = AgentPolicy(self.agent, explore=False)
+        returns = [episode_return(run_episode(self.eval_env, policy, derive_seed(cfg.seed, EVAL_EPISODES,
+                                                                                 loop.evaluations, k)))
+                   for k in range(cfg.budget.eval_episodes)]
+        loop.evaluations += 1
+        loop.last_eval_return = float(np.mean(returns))
+        loop.last_eval_step = loop.env_steps
+        self._append({"eval/return": loop.last_eval_return, "eval/returns": returns,
+                      "eval/episodes": len(returns)})
+
+    def log(self) -> None:
+        loop = self.loop
+        line: dict[str, Any] = {"episodes": loop.episodes}
+        if loop.train_returns:
+            line["train/return"] = float(np.mean(loop.train_returns))
+            line["train/episodes"] = len(loop.train_returns)
+        if loop.update_count:
+            line.update({k: v / loop.update_count for k, v in loop.update_sums.items()})
+        session = time.perf_counter() - self._session_start + 1e-9
+        line["time/wall"] = loop.wall_time + session
+        line["time/updates_per_s"] = self._session_updates / max(self._update_time, 1e-9)
+        loop.train_returns, loop.update_sums, loop.update_count = [], {}, 0
+        self._append(line)
+
+    def _append(self, line: dict[str, Any]) -> None:
+        self.loop.metrics.append({"env_step": self.loop.env_steps, "updates": self.loop.updates, **line})
+        write_metrics(self.run_dir, self.loop.metrics)
+
+    def dump_media(self) -> None:
+        if self.loop.updates == 0:
+            return
+        rng = np.random.default_rng(derive_seed(self.config.seed, MEDIA_BATCHES))
+        length = min(self.config.budget.batch_length, 16)
+        batch = to_batch(self.replay.sample(4, length, rng), self.device)
+        write_reconstructions(self.run_dir, self.loop.env_steps, self.agent.world_model.reconstruct(batch))
+
+    # ---- the run -------------------------------------------------------------------------------
+    def run(self, should_stop: Callable[[], bool]) -> bool:
+        """Train to the end of the budget (True) or until ``should_stop`` (False, checkpointed)."""
+        loop, budget = self.loop, self.config.budget
+        while loop.env_steps < budget.steps:
+            if should_stop():
+                self.checkpoint()
+                self.provenance.end_session(loop.env_steps, loop.updates, False, self.throughput())
+                return False
+            self.collect_episode()
+            if loop.env_steps >= loop.next_eval and loop.pretrained:
+                self.evaluate()
+                loop.next_eval += budget.eval_every * (1 + (loop.env_steps - loop.next_eval) // budget.eval_every)
+            if loop.env_steps >= loop.next_log:
+                self.log()
+                loop.next_log += budget.log_every * (1 + (loop.env_steps - loop.next_log) // budget.log_every)
+            if loop.env_steps >= loop.next_media and loop.env_steps < budget.steps:
+                self.dump_media()
+                loop.next_media += budget.media_every * (1 + (loop.env_steps - loop.next_media) // budget.media_every)
+            if loop.env_steps >= loop.next_checkpoint:
+                self.checkpoint()
+                loop.next_checkpoint += budget.checkpoint_every * (
+                    1 + (loop.env_steps - loop.next_checkpoint) // budget.checkpoint_every)
+        self.finish()
+        return True
+
+    def finish(self) -> None:
+        loop = self.loop
+        if loop.last_eval_step != loop.env_steps:
+            self.evaluate()
+        if loop.train_returns or loop.update_count:
+            self.log()
+        self.dump_media()
+        self.checkpoint()
+        self.progress.close()
+        self.provenance.end_session(loop.env_steps, loop.updates, True, self.throughput())
+        atomic_write_json(self.run_dir / DONE, {"final_eval_return": loop.last_eval_return, "updates": loop.updates,
+                                                "env_steps": loop.env_steps, "wall_time_s": loop.wall_time})
+
+    def throughput(self) -> dict[str, float]:
+        """This session's rates: updates per second of update time, env steps per second of wall time."""
+        session = time.perf_counter() - self._session_wall_start
+        return {"session_wall_s": session,
+                "updates_per_s": self._session_updates / max(self._update_time, 1e-9),
+                "env_steps_per_s": (self.loop.env_steps - self._session_env_steps) / max(session, 1e-9)}
+
+
+class _Progress:
+    """One status line: env steps, updates/s, last evaluation return, ETA (tqdm)."""
+
+    def __init__(self, total: int, initial: int, enabled: bool):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, initial=initial, unit="step", unit_scale=True, disable=not enabled,
+                        dynamic_ncols=True, desc="env steps", file=sys.stderr, mininterval=1.0)
+
+    def update(self, env_steps: int, trainer: Trainer) -> None:
+        if self.bar.disable:
+            return
+        self.bar.n = env_steps
+        rate = trainer._session_updates / max(trainer._update_time, 1e-9)
+        last = trainer.loop.last_eval_return
+        self.bar.set_postfix_str(f"updates {trainer.loop.updates} ({rate:.1f}/s) eval "
+                                 f"{'-' if last is None else f'{last:.1f}'}")
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def train(config: Config | dict[str, Any], run_dir: str | Path | None = None, *, progress: bool | None = None,
+          should_stop: Callable[[], bool] | None = None) -> bool:
+    """Train (or resume) one run; returns True when the run is complete (``DONE`` exists).
+
+    ``config`` is a :class:`Config` or a plain resolved mapping (validated first). ``should_stop`` is
+    polled between episodes; when it returns True the run checkpoints and returns False, and a later
+    call resumes it. Same seed, same numbers on CPU, whether or not the run was interrupted.
+    """
+    config = config if isinstance(config, Config) else from_dict(config)
+    run_dir = Path(run_dir if run_dir is not None else config.run_dir or "")
+    if not str(run_dir):
+        raise ConfigError("no run_dir given (pass run_dir=<folder>)")
+    if is_done(run_dir):
+        return True
+    config = dataclasses.replace(config, run_dir=str(run_dir))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    _prepare_run_dir(run_dir, config)
+    trainer = Trainer(config, run_dir, progress=sys.stderr.isatty() if progress is None else progress)
+    return trainer.run(should_stop or (lambda: False))
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if any(a in ("-h", "--help") for a in args):
+        print(__doc__)
+        return 0
+    try:
+        config = load(args)
+        train(config, progress=True)
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(f"done: {config.run_dir}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
