@@ -33,7 +33,7 @@ class DreamerWorldModel(WorldModel):
         reward_ll, reward_metrics = self.reward_terms(feat, batch.reward)
         loss = cfg.kl_scale * kl_loss - image_ll - reward_ll
         loss.backward()
-        metrics.update(reward_metrics, image_loss=-image_ll.detach(), model_loss=loss.detach())
+        metrics.update(**reward_metrics, image_loss=-image_ll.detach(), model_loss=loss.detach())
         return post.detach(), metrics
 
     @torch.no_grad()

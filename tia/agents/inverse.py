@@ -46,7 +46,7 @@ class InverseWorldModel(WorldModel):
         reward_ll, reward_metrics = self.reward_terms(feat, batch.reward)
         loss = cfg.kl_scale * kl_loss - inverse_ll - reward_ll
         loss.backward()
-        metrics.update(reward_metrics, inverse_loss=-inverse_ll.detach(), model_loss=loss.detach())
+        metrics.update(**reward_metrics, inverse_loss=-inverse_ll.detach(), model_loss=loss.detach())
         return post.detach(), metrics
 
     @torch.no_grad()

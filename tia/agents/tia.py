@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 from torch import nn
 
@@ -81,7 +83,8 @@ class TIAWorldModel(WorldModel):
             nll = self._adversary_nll(disen_feat, reward)
         return {"adversary_reward_loss": nll, "adversary_grad_norm": torch.tensor(grad_norm)}
 
-    def compute_gradients(self, batch: Batch, optimizers: Optimizers) -> tuple[State, dict]:
+    def losses(self, batch: Batch, optimizers: Optimizers) -> dict[str, Any]:
+        """Fit the adversary, then J_T, J_S and the joint log-likelihood at the current parameters."""
         cfg, method = self.agent_config, self.method
         post, prior, feat = self.task.observe(batch.obs, batch.action)
         disen_post, disen_prior, disen_feat = self.disen.observe(batch.obs, batch.action)
@@ -98,19 +101,23 @@ class TIAWorldModel(WorldModel):
         task_loss = cfg.kl_scale * kl_loss - joint_ll - method.reward_scale * reward_ll  # J_T
         disen_loss = (method.disen_kl_scale * disen_kl_loss - joint_ll - method.lambda_os * disen_only_ll
                       + method.lambda_radv * adversary_ll)  # J_S
+        metrics.update(**task_metrics, **disen_metrics, **reward_metrics, model_loss=task_loss.detach(),
+                       disen_model_loss=disen_loss.detach(), image_loss=-joint_ll.detach(),
+                       disen_only_loss=-disen_only_ll.detach(), adversary_reward_ll=adversary_ll.detach())
+        return {"task_loss": task_loss, "disen_loss": disen_loss, "joint_ll": joint_ll, "post": post,
+                "metrics": metrics}
+
+    def compute_gradients(self, batch: Batch, optimizers: Optimizers) -> tuple[State, dict]:
+        terms = self.losses(batch, optimizers)
         # One backward pass serves all three groups. J_T and J_S each hold -joint_ll once, and only
         # the joint term reaches both models, so (J_T + J_S + joint_ll) gives the task model dJ_T,
         # the distractor model dJ_S and the joint decoder -d joint_ll; the decoder's optimiser
         # minimises J_T + J_S, i.e. twice the joint term, hence the factor 2.
-        (task_loss + disen_loss + joint_ll).backward()
+        (terms["task_loss"] + terms["disen_loss"] + terms["joint_ll"]).backward()
         for p in self.joint_decoder.parameters():
             if p.grad is not None:
                 p.grad.mul_(2.0)
-
-        metrics.update(task_metrics, disen_metrics, reward_metrics, model_loss=task_loss.detach(),
-                       disen_model_loss=disen_loss.detach(), image_loss=-joint_ll.detach(),
-                       disen_only_loss=-disen_only_ll.detach(), adversary_reward_ll=adversary_ll.detach())
-        return post.detach(), metrics
+        return terms["post"].detach(), terms["metrics"]
 
     @torch.no_grad()
     def reconstruct(self, batch: Batch) -> dict[str, torch.Tensor]:

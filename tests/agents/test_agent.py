@@ -1,0 +1,55 @@
+import copy
+
+import pytest
+import torch
+
+from tests.agents.helpers import assert_same, differ, grads, params, random_batch, small_agent
+
+
+@pytest.mark.parametrize("method", ["dreamer", "tia", "inverse"])
+def test_actor_update_never_changes_world_model_weights(method):
+    agent = small_agent(method)
+    twin = copy.deepcopy(agent)  # TIA's adversary moves inside the update: start both from one state
+    torch.manual_seed(0)
+    twin.optimizers.zero_grad()
+    twin.world_model.compute_gradients(random_batch(), twin.optimizers)
+    world_model_only = grads(twin.world_model)
+    torch.manual_seed(0)
+    agent.compute_gradients(random_batch())  # world model, then actor and value through imagination
+    assert_same(grads(agent.world_model), world_model_only)
+    assert differ(grads(agent.behavior.actor), {k: torch.zeros_like(v) for k, v in grads(agent.behavior.actor).items()})
+
+
+@pytest.mark.parametrize("method", ["dreamer", "tia", "inverse"])
+def test_all_gradients_are_taken_before_any_parameter_moves(method):
+    agent = small_agent(method)
+    before = params(agent)
+    agent.compute_gradients(random_batch())
+    inner = [n for n in before if n.startswith("world_model.adversary.")]
+    assert_same({k: v for k, v in params(agent).items() if k not in inner},
+                {k: v for k, v in before.items() if k not in inner})
+    agent.apply_gradients()
+    assert differ(params(agent.world_model), {k[len("world_model."):]: v for k, v in before.items()
+                                              if k.startswith("world_model.")})
+
+
+@pytest.mark.parametrize("method", ["dreamer", "tia", "inverse"])
+def test_same_seed_same_update(method):
+    results = []
+    for _ in range(2):
+        agent = small_agent(method, seed=5)
+        results.append([agent.update(random_batch(seed=s)) for s in range(2)])
+    assert results[0] == results[1]
+
+
+def test_policy_explores_in_training_and_not_in_evaluation():
+    agent = small_agent("dreamer", "agent.eval_samples=8")
+    obs = random_batch().obs[0, 0].add(0.5).mul(255).to(torch.uint8).numpy()
+    action, state = agent.act(obs, agent.initial_policy_state(), explore=True)
+    assert action.shape == (2,) and abs(action).max() <= 1
+    assert state.latent.deter.shape == (1, agent.world_model.task.rssm.deter_size)
+    torch.manual_seed(1)
+    a, _ = agent.act(obs, agent.initial_policy_state(), explore=False)
+    torch.manual_seed(1)
+    b, _ = agent.act(obs, agent.initial_policy_state(), explore=False)
+    assert (a == b).all()

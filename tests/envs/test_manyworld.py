@@ -1,0 +1,80 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from tia.config import ManyWorldConfig
+from tia.envs import make_env
+from tia.envs.manyworld import ManyWorldEnv
+from tia.envs.policies import RandomPolicy, ServoPolicy
+from tia.rollout import episode_return, run_episode
+
+
+def rollout_frames(env, seed, actions):
+    obs, _ = env.reset(seed=seed)
+    frames, positions = [obs], [env.block_positions()]
+    for action in actions:
+        obs, *_ = env.step(action)
+        frames.append(obs)
+        positions.append(env.block_positions())
+    return np.stack(frames), np.stack(positions)
+
+
+def test_observation_contract():
+    env = make_env(ManyWorldConfig(distractors=2, image_size=32, time_limit=250, action_repeat=1))
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (32, 32, 3) and obs.dtype == np.uint8
+    assert env.observation_space.contains(obs)
+    assert env.action_space.shape == (2,)
+    assert "distance" in info
+
+
+def test_registered_with_gymnasium():
+    env = gym.make("tia/ManyWorld-v0", distractors=1)
+    obs, _ = env.reset(seed=1)
+    assert obs.shape == (32, 32, 3)
+
+
+def test_same_seed_same_frames_different_seed_different_frames():
+    actions = np.random.default_rng(0).uniform(-1, 1, (20, 2))
+    a, _ = rollout_frames(ManyWorldEnv(distractors=3), 7, actions)
+    b, _ = rollout_frames(ManyWorldEnv(distractors=3), 7, actions)
+    c, _ = rollout_frames(ManyWorldEnv(distractors=3), 8, actions)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_distractor_motion_is_independent_of_the_action():
+    rng = np.random.default_rng(0)
+    _, moved = rollout_frames(ManyWorldEnv(distractors=3), 3, rng.uniform(-1, 1, (40, 2)))
+    _, still = rollout_frames(ManyWorldEnv(distractors=3), 3, np.zeros((40, 2)))
+    assert not np.allclose(moved[:, 0], still[:, 0])  # the target block follows the action
+    np.testing.assert_allclose(moved[:, 1:], still[:, 1:])  # the distractors do not
+    assert np.abs(np.diff(still[:, 1:], axis=0)).sum() > 0.1  # and they do move
+
+
+def test_episode_length_and_reward_range():
+    env = ManyWorldEnv(distractors=1, time_limit=30)
+    episode = run_episode(env, RandomPolicy(), seed=0)
+    assert len(episode["reward"]) == 31
+    assert np.all(episode["reward"][1:] > 0) and np.all(episode["reward"] <= 1)
+
+
+def test_action_repeat_sums_rewards_over_env_steps():
+    env = ManyWorldEnv(time_limit=40, action_repeat=4)
+    episode = run_episode(env, ServoPolicy(), seed=0)
+    assert len(episode["reward"]) == 11  # 40 env steps = 10 decisions
+    assert episode["reward"].max() > 1.0
+
+
+def test_servo_policy_scores_far_above_random():
+    env = ManyWorldEnv(distractors=2)
+    servo = [episode_return(run_episode(env, ServoPolicy(), seed=s)) for s in range(3)]
+    random = [episode_return(run_episode(env, RandomPolicy(), seed=s)) for s in range(3)]
+    assert min(servo) > 220  # near the paper's scale (about 246)
+    assert max(random) < 100
+    assert np.mean(servo) > 4 * np.mean(random)
+
+
+def test_invalid_distractor_count():
+    with pytest.raises(ValueError, match="distractors must be in 0..3"):
+        ManyWorldEnv(distractors=4)

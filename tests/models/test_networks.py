@@ -1,0 +1,65 @@
+import pytest
+import torch
+
+from tia.agents.agent import Agent
+from tia.config import load
+from tia.models.networks import ConvDecoder, ConvEncoder, count_parameters
+
+
+@pytest.mark.parametrize("size, depth, features", [(64, 45, 32 * 45), (32, 16, 8 * 16)])
+def test_encoder_decoder_shapes(size, depth, features):
+    encoder = ConvEncoder(depth, size)
+    decoder = ConvDecoder(230, depth, size, out_channels=6)
+    obs = torch.rand(2, 3, size, size, 3) - 0.5  # (B, T, H, W, C)
+    embed = encoder(obs)
+    assert embed.shape == (2, 3, features) == (2, 3, encoder.out_dim)
+    assert decoder(torch.randn(2, 3, 230)).shape == (2, 3, size, size, 6)
+
+
+def test_unsupported_image_size():
+    with pytest.raises(ValueError, match="image size 48 not supported; valid: \\[32, 64\\]"):
+        ConvEncoder(16, 48)
+
+
+def dmc_agent(method: str, action_dim: int = 6, *overrides: str) -> Agent:
+    config = load([f"method={method}", f"model=dmc_{method}", "env.image_size=64", *overrides])
+    return Agent(config, (64, 64, 3), action_dim)
+
+
+def test_paper_dmc_sizes_match_the_original_parameter_counts():
+    # Reference section 7 (computed from the original's layer shapes, A = 6).
+    dreamer = dmc_agent("dreamer").parameter_counts()
+    assert dreamer["world_model"] == 10_272_329
+    assert (dreamer["actor"], dreamer["value"]) == (616_412, 451_601)
+    tia = dmc_agent("tia").parameter_counts()
+    assert tia["world_model"] == 10_089_662
+    assert {k: tia[k] for k in ("model", "disen", "decode", "adversary")} == {
+        "model": 1_228_631, "disen": 3_517_687, "decode": 5_090_143, "adversary": 253_201}
+    assert dmc_agent("inverse").parameter_counts()["world_model"] == 3_510_917
+
+
+def test_dreamer_module_sizes_at_the_paper_size():
+    wm = dmc_agent("dreamer").world_model
+    assert count_parameters(wm.task.encoder) == 1_363_635
+    assert count_parameters(wm.task.rssm) == 1_112_075
+    assert count_parameters(wm.decoder) == 7_505_418
+    assert count_parameters(wm.reward) == 291_201
+
+
+def test_action_dim_only_enters_the_prior_and_the_actor():
+    assert dmc_agent("dreamer", 1).parameter_counts()["world_model"] == 10_270_914
+    assert dmc_agent("tia", 4).parameter_counts()["world_model"] == 10_088_862
+
+
+def test_manyworld_sizes_are_about_one_million_and_matched():
+    dreamer = Agent(load(["method=dreamer"]), (32, 32, 3), 2).parameter_counts()["world_model"]
+    tia = Agent(load(["method=tia"]), (32, 32, 3), 2).parameter_counts()["world_model"]
+    assert 0.9e6 < dreamer < 1.1e6 and 0.9e6 < tia < 1.1e6
+    assert abs(dreamer - tia) / dreamer < 0.1
+
+
+def test_width_multiplier_scales_every_width():
+    half = dmc_agent("dreamer", 6, "model.width=0.5").parameter_counts()["world_model"]
+    double = dmc_agent("dreamer", 6, "model.width=2.0").parameter_counts()["world_model"]
+    assert 0.2 < half / 10_272_329 < 0.3  # parameters grow with width squared
+    assert 3.5 < double / 10_272_329 < 4.5

@@ -1,0 +1,59 @@
+import pytest
+
+from tia.config import ConfigError, TIAMethod, compose, from_dict, identity, load, to_dict
+
+
+def test_presets_compose_into_a_valid_config():
+    config = load(["method=tia", "env.distractors=2", "seed=3"])
+    assert isinstance(config.method, TIAMethod)
+    assert config.env.distractors == 2 and config.seed == 3
+    # The model preset follows the env family and the method.
+    assert (config.model.cnn_depth, config.model.disen_deter) == (16, 120)
+    assert load(["method=dreamer"]).model.cnn_depth == 28
+
+
+def test_round_trip_through_a_plain_mapping():
+    config = load(["method=inverse", "budget=smoke"])
+    assert from_dict(to_dict(config)) == config
+
+
+def test_identity_ignores_where_and_how_a_run_executes():
+    a = load(["run_dir=/tmp/a", "threads=1"])
+    b = load(["run_dir=/tmp/b", "threads=2", "device=auto"])
+    assert identity(a) == identity(b)
+    assert identity(a) != identity(load(["seed=1"]))
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (["method=foo"], "unknown method preset 'foo'; valid choices: dreamer, inverse, tia"),
+    (["budget=huge"], "unknown budget preset 'huge'; valid choices: paper, smoke"),
+    (["env.colour=1"], "unknown config key 'env.colour'; valid keys under 'env': name, distractors"),
+    (["agent.lr=1"], "unknown config key 'agent.lr'; valid keys under 'agent': model_lr"),
+    (["method.lambda_radv=1"], "unknown config key 'method.lambda_radv'; valid keys under 'method': name"),
+    (["seed=abc"], "'seed' must be an integer, got 'abc'"),
+    (["env.distractors=7"], "'env.distractors' must be in 0..3, got 7"),
+    (["method=inverse", "method.inverse_target=late"],
+     "invalid value 'late' for 'method.inverse_target'; valid choices: original, corrected"),
+    (["model=dmc_tia"], "'model.disen_*' only applies to method tia, not dreamer"),
+    (["budget.batch_length=400"], "'budget.batch_length' (400) exceeds an episode"),
+    (["device=tpu"], "invalid value 'tpu' for 'device'"),
+])
+def test_bad_input_names_the_key_and_the_valid_choices(overrides, message):
+    with pytest.raises(ConfigError) as error:
+        load(overrides)
+    assert message in str(error.value)
+
+
+def test_from_dict_rejects_unknown_and_missing_keys():
+    values = compose()
+    values["budget"]["stepz"] = 1
+    with pytest.raises(ConfigError, match="unknown config key 'budget.stepz'"):
+        from_dict(values)
+    values = compose()
+    del values["agent"]["horizon"]
+    with pytest.raises(ConfigError, match="missing config key 'agent.horizon'"):
+        from_dict(values)
+    values = compose()
+    values["method"]["name"] = "planet"
+    with pytest.raises(ConfigError, match="unknown method 'planet'; valid choices: dreamer, tia, inverse"):
+        from_dict(values)
