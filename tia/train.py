@@ -303,9 +303,9 @@ def train(config: Config | dict[str, Any], run_dir: str | Path | None = None, *,
     call resumes it. Same seed, same numbers on CPU, whether or not the run was interrupted.
     """
     config = config if isinstance(config, Config) else from_dict(config)
-    run_dir = Path(run_dir if run_dir is not None else config.run_dir or "")
-    if not str(run_dir):
+    if run_dir is None and config.run_dir is None:
         raise ConfigError("no run_dir given (pass run_dir=<folder>)")
+    run_dir = Path(run_dir if run_dir is not None else config.run_dir)
     if is_done(run_dir):
         return True
     config = dataclasses.replace(config, run_dir=str(run_dir))
