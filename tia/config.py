@@ -37,8 +37,27 @@ class ManyWorldConfig:
     action_repeat: int  # env steps per agent decision (rewards summed)
 
 
-EnvConfig = Union[ManyWorldConfig]
-ENV_CONFIGS: dict[str, type] = {"manyworld": ManyWorldConfig}
+@dataclass(kw_only=True)
+class DMCConfig:
+    """DeepMind Control from pixels with a distracting background (see :mod:`tia.envs.dmc`)."""
+
+    name: Literal["dmc"] = "dmc"
+    task: str  # a paper task, e.g. cheetah_run (list: tia.envs.dmc.TASKS)
+    image_size: int  # square observation size in pixels (64 in the paper)
+    time_limit: int  # env steps per episode (1000)
+    action_repeat: int  # env steps per agent decision (2)
+    background: Literal["none", "noise", "video"]  # what replaces the background pixels
+    video_source: str  # folder or glob of videos, or embedded:train / embedded:transfer (offline, not Kinetics)
+    num_videos: int  # how many videos of the source to use (0: all); chosen with the run seed
+    video_mode: Literal["buffer", "episode"]  # buffer: the original's looping frame buffer; episode: per-episode draw
+    video_frames: int  # buffer length in frames (the original: 1000)
+    mask: Literal["color", "segmentation"]  # which pixels are background: the original's colour rule, or exact
+    assets: Literal["original", "stock"]  # original: the TIA code's recoloured floors/sky (needed by mask=color)
+    camera: int  # camera id (the original: 0 for every domain)
+
+
+EnvConfig = Union[ManyWorldConfig, DMCConfig]
+ENV_CONFIGS: dict[str, type] = {"manyworld": ManyWorldConfig, "dmc": DMCConfig}
 
 
 # ---- methods -------------------------------------------------------------------------------------
@@ -251,6 +270,31 @@ def _check_consistency(config: Config) -> None:
         raise ConfigError(f"'model.disen_*' only applies to method tia, not {config.method.name}")
     if isinstance(config.env, ManyWorldConfig) and not 0 <= config.env.distractors <= 3:
         raise ConfigError(f"'env.distractors' must be in 0..3, got {config.env.distractors}")
+    if isinstance(config.env, DMCConfig):
+        check_dmc(config.env)
+
+
+def check_dmc(env: "DMCConfig") -> None:
+    """Fail early on a DMC env that cannot be built: unknown task, missing or empty video folder."""
+    from tia.envs.backgrounds import EMBEDDED_CLASSES, EMBEDDED_PREFIX, BackgroundError, video_files
+    from tia.envs.dmc import TASKS
+
+    if env.task not in TASKS:
+        raise ConfigError(f"unknown DMC task '{env.task}' for 'env.task'; valid choices: {', '.join(TASKS)}")
+    if env.background != "video":
+        return
+    if env.video_source.startswith(EMBEDDED_PREFIX):
+        name = env.video_source[len(EMBEDDED_PREFIX):]
+        if name not in EMBEDDED_CLASSES:
+            raise ConfigError(f"unknown embedded video class '{name}' for 'env.video_source'; valid choices: "
+                              + ", ".join(EMBEDDED_PREFIX + c for c in EMBEDDED_CLASSES))
+        return
+    try:
+        files = video_files(env.video_source)
+    except BackgroundError as error:
+        raise ConfigError(f"'env.video_source': {error}") from None
+    if env.num_videos > len(files):
+        raise ConfigError(f"'env.num_videos' is {env.num_videos} but {env.video_source} holds {len(files)} videos")
 
 
 def to_dict(config: Config) -> dict[str, Any]:

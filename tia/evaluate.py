@@ -41,7 +41,7 @@ def _with_env(config: Config, env_overrides: dict[str, Any]) -> Config:
 
 
 def run_policy(policy: Policy, env_config: EnvConfig, episodes: int, seed: int) -> list[float]:
-    env = make_env(env_config)
+    env = make_env(env_config, seed)
     try:
         return [episode_return(run_episode(env, policy, derive_seed(seed, EVALUATION_EPISODES, k)))
                 for k in range(episodes)]

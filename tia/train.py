@@ -102,7 +102,8 @@ class Trainer:
             torch.set_num_threads(config.threads)
         self.device = select_device(config.device)
         torch.manual_seed(config.seed)
-        self.env, self.eval_env = make_env(config.env), make_env(config.env)
+        # Same construction seed: in-domain evaluation sees the training env's video set.
+        self.env, self.eval_env = make_env(config.env, config.seed), make_env(config.env, config.seed)
         obs_shape = self.env.observation_space.shape
         self.agent = Agent(config, obs_shape, self.env.action_space.shape[0]).to(self.device)
         self.replay = Replay(run_dir / "replay")

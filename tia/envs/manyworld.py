@@ -37,7 +37,8 @@ ARENA_HALF = 0.3  # half-width of the visible floor, metres
 BLOCK_HALF = 0.05  # half-width of every block
 JOINT_RANGE = ARENA_HALF - BLOCK_HALF  # blocks stay fully inside the picture
 SPAWN_RANGE = 0.2
-REWARD_LENGTH_SCALE = 0.1
+GOAL_RADIUS = 0.055  # big and opaque enough that reconstruction cannot ignore it at 32x32
+REWARD_LENGTH_SCALE = 0.2
 PHYSICS_STEPS_PER_ENV_STEP = 5
 DISTRACTOR_COLOURS = ("1 0.85 0.1 1", "0.15 0.75 0.15 1", "0.6 0.25 0.85 1")
 MAX_DISTRACTORS = len(DISTRACTOR_COLOURS)
@@ -75,7 +76,7 @@ def scene_xml(distractors: int) -> str:
     <geom name="floor" type="box" size="{ARENA_HALF} {ARENA_HALF} 0.005" pos="0 0 -0.005" rgba="0.86 0.86 0.86 1"/>
     {''.join(bodies)}
     <body name="goal" mocap="true" pos="0 0 0.2">
-      <geom type="sphere" size="0.04" rgba="1 0.15 0.15 0.55"/>
+      <geom type="sphere" size="{GOAL_RADIUS}" rgba="1 0.1 0.1 0.8"/>
     </body>
   </worldbody>
   <actuator>{''.join(motors)}</actuator>

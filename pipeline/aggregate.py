@@ -1,0 +1,104 @@
+"""The tidy long table of an experiment: one row per (run or policy, source, step, metric).
+
+Columns: experiment, cell, method, env, task, background, distractors, lambda_radv, lambda_os,
+width, seed, run, source (train | eval | reference), eval (evaluation name), step (env steps),
+metric, value. Training curves come from each run's metrics.jsonl and final returns from the
+evaluation stages, both labelled by the run's *training* condition (``eval`` names the env it was
+evaluated on); reference policies (random, servo) appear with their policy as the method and the
+labels of the env they were evaluated on. ``sources.json`` maps every run and evaluation key to
+its files, config hash and code version.
+Only finished stages contribute; what is missing is visible as fewer seeds in a cell.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from tia.rundir import atomic_write_json, atomic_write_text, is_done, read_metrics
+
+from pipeline import dag
+from pipeline.experiments import Experiment
+from pipeline.store import Store
+
+COLUMNS = ["experiment", "cell", "method", "env", "task", "background", "distractors", "lambda_radv", "lambda_os",
+           "width", "seed", "run", "source", "eval", "step", "metric", "value"]
+
+
+def _env_labels(env: dict[str, Any]) -> dict[str, Any]:
+    return {"env": env["name"], "task": env.get("task"), "background": env.get("background"),
+            "distractors": env.get("distractors")}
+
+
+def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """(long table, sources): sources says which run and evaluation fed which rows."""
+    rows: list[dict[str, Any]] = []
+    sources: dict[str, Any] = {"runs": {}, "evaluations": {}}
+    base = {"experiment": experiment.name}
+    for run in experiment.runs:
+        run_dir = store.run_dir(run.key)
+        if not is_done(run_dir):
+            continue
+        labels = {**base, "cell": run.cell, **run.labels, "run": run.key}
+        provenance = json.loads((run_dir / "provenance.json").read_text())
+        sources["runs"][run.key] = {"cell": run.cell, "seed": run.seed, "run_dir": str(run_dir),
+                                    "config_sha256": provenance.get("config_sha256"),
+                                    "git_commit": provenance.get("git_commit"),
+                                    "learner_version": provenance.get("learner_version"),
+                                    **{k: json.loads((run_dir / "DONE").read_text()).get(k)
+                                       for k in ("wall_time_s", "updates", "env_steps")}}
+        for line in read_metrics(run_dir):
+            for metric, value in line.items():
+                if metric in ("env_step", "updates") or not isinstance(value, (int, float)) or isinstance(value, bool):
+                    continue
+                rows.append({**labels, "source": "train", "eval": None, "step": line["env_step"],
+                             "metric": metric, "value": float(value)})
+    for node in dag.build(experiment):
+        if node.kind == dag.TRAIN or not store.eval_path(node.key).exists():
+            continue
+        result = json.loads(store.eval_path(node.key).read_text())
+        if node.kind == dag.EVAL:  # labelled by the training condition; the eval column names the env
+            run = experiment.run_by_key()[node.payload["run"]]
+            labels = {**base, "cell": run.cell, **run.labels, "run": run.key}
+            step, source = run.config["budget"]["steps"], "eval"
+        else:  # labelled by the env it was evaluated on
+            labels = {**base, "cell": f"policy={node.payload['policy']}", "method": node.payload["policy"],
+                      "seed": node.payload["seed"], "run": None, **_env_labels(node.payload["env"])}
+            step, source = 0, "reference"
+        sources["evaluations"][node.key] = {"kind": node.kind, "name": node.payload["name"],
+                                            "run": node.payload.get("run"), "policy": node.payload.get("policy"),
+                                            "env": node.payload["env"], "episodes": node.payload["episodes"],
+                                            "path": str(store.eval_path(node.key))}
+        for metric, field in (("return", "mean"), ("return_std", "std")):
+            rows.append({**labels, "source": source, "eval": node.payload["name"], "step": step,
+                         "metric": metric, "value": result[field]})
+    frame = pd.DataFrame(rows, columns=COLUMNS)
+    return frame, sources
+
+
+def write(experiment: Experiment, store: Store) -> Path:
+    frame, sources = collect(experiment, store)
+    out = store.experiment_dir(experiment.name)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "long.csv", frame.to_csv(index=False))
+    atomic_write_json(out / "sources.json", sources)
+    return out / "long.csv"
+
+
+def read_empty() -> pd.DataFrame:
+    return pd.DataFrame(columns=COLUMNS)
+
+
+def read(experiment: Experiment, store: Store) -> pd.DataFrame:
+    path = store.experiment_dir(experiment.name) / "long.csv"
+    if not path.exists() or path.stat().st_size == 0:
+        return read_empty()
+    return pd.read_csv(path)
+
+
+def finite(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not math.isnan(value)

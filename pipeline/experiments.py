@@ -1,0 +1,240 @@
+"""Experiments: ``configs/experiment/<name>.yaml`` expanded into training runs and evaluations.
+
+An experiment file declares (every key below; see ``configs/experiment/README.md``):
+
+    description: what it reproduces
+    outputs: [table4, fig6, ...]        # paper ids of the renderers it feeds (pipeline/renderers)
+    budget: mini                        # configs/budget preset for every run
+    seeds: [0, 1]
+    overrides: ["model.width=0.5"]      # applied to every run
+    grid: {method: [dreamer, tia], env.distractors: [1, 2]}   # cartesian product of cell values, and/or
+    cells: [{method: dreamer, env.distractors: 0}, ...]       # explicit cells
+    evaluations: [{name: in_domain, episodes: 10}, {name: transfer, episodes: 10, env: {distractors: 3}}]
+    references: [random, servo]         # scripted policies evaluated on the same envs, for scale
+    evaluation_seed: 0                  # episode k of every evaluation starts from the same state
+    slurm: {timeout_min: 60, cpus_per_task: 2, mem_gb: 8, gpus_per_node: 0}
+
+A cell key is a config group (``method``, ``env``, ``model``) or a dotted config key. TIA cells
+without explicit lambdas get those of the paper's Table 2 (``configs/lambdas.yaml``). Each cell
+and seed becomes a run whose config is composed with Hydra from the presets, exactly as
+``python -m tia.train`` would, and whose key hashes its resolved config and the learner version.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from tia import LEARNER_VERSION
+from tia.config import ConfigError, compose, config_dir, from_dict, identity
+from tia.envs.policies import SCRIPTED_POLICIES
+
+GROUPS = ("method", "env", "model")
+EXPERIMENT_KEYS = ("description", "outputs", "budget", "seeds", "overrides", "grid", "cells", "evaluations",
+                   "references", "evaluation_seed", "slurm")
+#: Keys of an experiment that a command-line ``key=value`` may change (the rest go to every run).
+EXPERIMENT_OVERRIDES = ("budget", "seeds", "evaluation_seed")
+SLURM_KEYS = ("timeout_min", "cpus_per_task", "mem_gb", "gpus_per_node", "partition", "signal_delay_s",
+              "max_num_timeout")
+LABEL_KEYS = {"method": ("method", "name"), "env": ("env", "name"), "task": ("env", "task"),
+              "background": ("env", "background"), "distractors": ("env", "distractors"),
+              "lambda_radv": ("method", "lambda_radv"), "lambda_os": ("method", "lambda_os"),
+              "width": ("model", "width")}
+
+
+class ExperimentError(ValueError):
+    """An experiment that cannot be expanded; the message names the problem and the valid choices."""
+
+
+def digest(value: Any) -> str:
+    return hashlib.sha256(json.dumps(value, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+@dataclasses.dataclass(frozen=True)
+class Evaluation:
+    name: str
+    episodes: int
+    env: dict[str, Any]  # env keys changed from the run's own env (empty: in-domain)
+
+
+@dataclasses.dataclass
+class Run:
+    """One training run of an experiment: a cell and a seed."""
+
+    cell: str  # stable id of the cell, e.g. "method=tia,env.distractors=1"
+    seed: int
+    overrides: list[str]  # the Hydra overrides that compose its config
+    config: dict[str, Any]  # resolved and validated
+    key: str
+    labels: dict[str, Any]
+
+    @property
+    def slot(self) -> str:
+        """Where this run sits in the experiment, whatever its config: the cell and the seed."""
+        return f"{self.cell}|seed={self.seed}"
+
+
+@dataclasses.dataclass
+class Experiment:
+    name: str
+    description: str
+    outputs: list[str]
+    budget: str
+    seeds: list[int]
+    runs: list[Run]
+    evaluations: list[Evaluation]
+    references: list[str]
+    evaluation_seed: int
+    slurm: dict[str, Any]
+
+    def run_by_key(self) -> dict[str, Run]:
+        return {run.key: run for run in self.runs}
+
+
+def experiment_dir() -> Path:
+    return config_dir() / "experiment"
+
+
+def available() -> list[str]:
+    return sorted(p.stem for p in experiment_dir().glob("*.yaml"))
+
+
+def read_spec(name: str) -> dict[str, Any]:
+    path = experiment_dir() / f"{name}.yaml"
+    if not path.is_file():
+        raise ExperimentError(f"unknown experiment '{name}'; valid choices: {', '.join(available())}")
+    spec = yaml.safe_load(path.read_text()) or {}
+    unknown = sorted(set(spec) - set(EXPERIMENT_KEYS))
+    if unknown:
+        raise ExperimentError(f"{path}: unknown key '{unknown[0]}'; valid keys: {', '.join(EXPERIMENT_KEYS)}")
+    return spec
+
+
+def split_overrides(args: list[str]) -> tuple[dict[str, Any], list[str]]:
+    """Command-line overrides: experiment keys (budget, seeds, evaluation_seed) and run overrides."""
+    experiment, runs = {}, []
+    for arg in args:
+        key, sep, value = arg.partition("=")
+        if not sep:
+            raise ExperimentError(f"expected key=value, got '{arg}'")
+        if key in EXPERIMENT_OVERRIDES:
+            experiment[key] = yaml.safe_load(value)
+        else:
+            runs.append(arg)
+    return experiment, runs
+
+
+def _cells(spec: dict[str, Any], name: str) -> list[dict[str, Any]]:
+    cells = [dict(c) for c in spec.get("cells") or []]
+    grid = spec.get("grid") or {}
+    if grid:
+        axes = list(grid)
+        for values in itertools.product(*(grid[a] if isinstance(grid[a], list) else [grid[a]] for a in axes)):
+            cells.append(dict(zip(axes, values)))
+    if not cells:
+        raise ExperimentError(f"experiment '{name}' expands to no runs: give 'cells' or a non-empty 'grid'")
+    return cells
+
+
+def cell_id(cell: dict[str, Any]) -> str:
+    return ",".join(f"{k}={cell[k]}" for k in sorted(cell))
+
+
+def cell_overrides(cell: dict[str, Any]) -> list[str]:
+    groups = [f"{k}={v}" for k, v in cell.items() if k in GROUPS]
+    keys = [f"{k}={json.dumps(v) if isinstance(v, (list, dict)) else v}" for k, v in cell.items() if k not in GROUPS]
+    return groups + keys
+
+
+def _lambdas() -> list[dict[str, Any]]:
+    return yaml.safe_load((config_dir() / "lambdas.yaml").read_text())
+
+
+def _matches(selector: dict[str, Any], config: dict[str, Any]) -> bool:
+    for key, want in selector.items():
+        node: Any = config
+        for part in key.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict):
+            node = node.get("name")
+        if node != want:
+            return False
+    return True
+
+
+def lambda_overrides(config: dict[str, Any]) -> list[str]:
+    """The paper's Table 2 values for a TIA config (first matching entry of configs/lambdas.yaml)."""
+    for entry in _lambdas():
+        selector = {k: v for k, v in entry.items() if k not in ("label", "lambda_radv", "lambda_os")}
+        if _matches(selector, config):
+            return [f"method.lambda_radv={entry['lambda_radv']}", f"method.lambda_os={entry['lambda_os']}"]
+    env = config["env"]
+    raise ExperimentError(f"no lambda_radv/lambda_os in configs/lambdas.yaml for TIA on {env['name']} "
+                          f"({env.get('task', env.get('distractors'))}); add an entry or set them in the cell")
+
+
+def run_key(config: dict[str, Any]) -> str:
+    """Identity of a training run: its resolved config without paths/execution keys, and the learner."""
+    return digest({"config": identity(from_dict(config)), "learner": LEARNER_VERSION})
+
+
+def labels(config: dict[str, Any], seed: int) -> dict[str, Any]:
+    out: dict[str, Any] = {"seed": seed}
+    for label, (section, key) in LABEL_KEYS.items():
+        out[label] = config[section].get(key)
+    return out
+
+
+def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
+    """Expand an experiment with command-line overrides; every run config is validated here."""
+    spec = read_spec(name)
+    experiment_overrides, run_overrides = split_overrides(list(cli))
+    spec.update(experiment_overrides)
+    budget = spec.get("budget", "paper")
+    seeds = spec.get("seeds", [0])
+    if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) for s in seeds):
+        raise ExperimentError(f"'seeds' must be a non-empty list of integers, got {seeds!r}")
+    slurm = dict(spec.get("slurm") or {})
+    unknown = sorted(set(slurm) - set(SLURM_KEYS))
+    if unknown:
+        raise ExperimentError(f"unknown slurm key '{unknown[0]}'; valid keys: {', '.join(SLURM_KEYS)}")
+    runs: list[Run] = []
+    for cell in _cells(spec, name):
+        base = [*cell_overrides(cell), f"budget={budget}", *spec.get("overrides", []), *run_overrides]
+        try:
+            config = compose(base)
+            if config["method"]["name"] == "tia" and "method.lambda_radv" not in cell:
+                base = [*base[:len(cell)], *lambda_overrides(config), *base[len(cell):]]
+            for seed in seeds:
+                overrides = [*base, f"seed={seed}"]
+                config = compose(overrides)
+                from_dict(config)
+                runs.append(Run(cell_id(cell), seed, overrides, config, run_key(config), labels(config, seed)))
+        except ConfigError as error:
+            raise ExperimentError(f"experiment '{name}', cell {cell_id(cell)}: {error}") from None
+    evaluations = []
+    for entry in spec.get("evaluations") or [{"name": "in_domain", "episodes": 10}]:
+        extra = sorted(set(entry) - {"name", "episodes", "env"})
+        if extra or "name" not in entry:
+            raise ExperimentError(f"evaluation {entry!r}: needs 'name'; valid keys: name, episodes, env")
+        evaluations.append(Evaluation(entry["name"], int(entry.get("episodes", 10)), dict(entry.get("env") or {})))
+    references = list(spec.get("references") or [])
+    bad = [r for r in references if r not in SCRIPTED_POLICIES]
+    if bad:
+        raise ExperimentError(f"unknown reference policy '{bad[0]}'; valid choices: {', '.join(SCRIPTED_POLICIES)}")
+    if "servo" in references and any(r.config["env"]["name"] != "manyworld" for r in runs):
+        raise ExperimentError("the servo reference policy needs ManyWorld's true state; it has none on DMC")
+    from pipeline.renderers import RENDERERS
+
+    outputs = list(spec.get("outputs") or [])
+    bad = [o for o in outputs if o not in RENDERERS]
+    if bad:
+        raise ExperimentError(f"unknown output '{bad[0]}'; valid paper ids: {', '.join(sorted(RENDERERS))}")
+    return Experiment(name, spec.get("description", ""), outputs, budget, seeds, runs, evaluations, references,
+                      int(spec.get("evaluation_seed", 0)), slurm)

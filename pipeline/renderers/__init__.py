@@ -1,0 +1,68 @@
+"""Renderers: one per table or figure of the paper, keyed by its paper id, fed from aggregates only.
+
+Tables are written as Markdown and LaTeX (booktabs), figures as PNG and PDF, into
+``paper_figs/<experiment>/<id>.*``, each with a ``<id>.json`` sidecar naming the runs and
+evaluations behind every number. Where the paper gives numbers (``results/paper_reference.yaml``),
+a table shows them beside ours.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, Callable
+
+import pandas as pd
+import yaml
+
+from tia.config import config_dir
+
+from pipeline.experiments import Experiment
+from pipeline.store import Store
+
+#: The one file that holds the paper's numbers, each labelled with its place in the paper.
+PAPER_REFERENCE = config_dir().parent / "results" / "paper_reference.yaml"
+
+
+@dataclasses.dataclass
+class Context:
+    experiment: Experiment
+    frame: pd.DataFrame
+    store: Store
+    sources: dict[str, Any]
+
+    @property
+    def out_dir(self) -> Path:
+        path = self.store.figure_dir(self.experiment.name)
+        path.mkdir(parents=True, exist_ok=True)
+        return path
+
+    def reference(self, paper_id: str) -> dict[str, Any] | None:
+        """The paper's own numbers for a table (results/paper_reference.yaml of the checkout)."""
+        return yaml.safe_load(PAPER_REFERENCE.read_text()).get(paper_id)
+
+
+@dataclasses.dataclass
+class Renderer:
+    paper_id: str
+    title: str
+    kind: str  # table | figure
+    needs: str  # what data it is drawn from (printed when missing)
+    render: Callable[[Context], list[Path]]
+    has_data: Callable[[Context], bool]
+    from_configs: bool = False  # drawn from configs/, needs no runs (Table 2)
+
+
+RENDERERS: dict[str, Renderer] = {}
+
+
+def register(paper_id: str, title: str, kind: str, needs: str, has_data: Callable[[Context], bool],
+             from_configs: bool = False):
+    def wrap(render: Callable[[Context], list[Path]]):
+        RENDERERS[paper_id] = Renderer(paper_id, title, kind, needs, render, has_data, from_configs)
+        return render
+    return wrap
+
+
+# Registration happens on import of the renderer modules.
+from pipeline.renderers import curves, media, tables  # noqa: E402,F401

@@ -1,0 +1,182 @@
+"""Figures drawn from curves and final returns: learning curves (Figs. 6, 9a, 10, 11), reward
+dissociation (Fig. 8), model capacity (Figs. 1 and 9c), final returns per task (Fig. 7) and per
+number of videos (Fig. 9b)."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from tia.rundir import atomic_write_bytes, atomic_write_json  # noqa: E402
+
+from pipeline.renderers import Context, register  # noqa: E402
+from pipeline.renderers.tables import METHOD_NAMES  # noqa: E402
+
+COLOURS = {"tia": "tab:red", "dreamer": "tab:blue", "inverse": "tab:green"}
+
+
+def save_figure(ctx: Context, paper_id: str, figure, provenance: dict[str, Any]) -> list[Path]:
+    out = ctx.out_dir
+    paths = []
+    for suffix in ("png", "pdf"):
+        buffer = io.BytesIO()
+        figure.savefig(buffer, format=suffix, dpi=150, bbox_inches="tight")
+        atomic_write_bytes(out / f"{paper_id}.{suffix}", buffer.getvalue())
+        paths.append(out / f"{paper_id}.{suffix}")
+    plt.close(figure)
+    atomic_write_json(out / f"{paper_id}.json", provenance)
+    return paths + [out / f"{paper_id}.json"]
+
+
+def _panel_key(frame: pd.DataFrame) -> str:
+    """What distinguishes the panels of a curve figure: the DMC task, else the distractor count."""
+    return "task" if frame["task"].notna().any() else "distractors"
+
+
+def _panel_title(key: str, value: Any, rows: pd.DataFrame) -> str:
+    if key == "distractors":
+        return f"ManyWorld, {int(value)} distractor{'s' if int(value) != 1 else ''}"
+    backgrounds = ", ".join(sorted(rows["background"].dropna().astype(str).unique()))
+    return f"{str(value).replace('_', ' ').title()} ({backgrounds})"
+
+
+def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, title: str,
+                 by: str = "method") -> list[Path]:
+    frame = ctx.frame[(ctx.frame["source"] == "train") & (ctx.frame["metric"] == metric)]
+    key = _panel_key(frame)
+    panels = list(dict.fromkeys(frame[key].dropna()))
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.2), squeeze=False)
+    provenance: dict[str, Any] = {"metric": metric, "panels": {}}
+    for ax, panel in zip(axes[0], panels):
+        rows = frame[frame[key] == panel]
+        provenance["panels"][str(panel)] = {}
+        for line, part in rows.groupby(by, sort=False):
+            stats = part.groupby("step")["value"].agg(["mean", "std", "count"]).reset_index()
+            colour = COLOURS.get(line) if by == "method" else None
+            label = METHOD_NAMES.get(line, line) if by == "method" else str(line)
+            ax.plot(stats["step"], stats["mean"], label=f"{label} (n={part['run'].nunique()})", color=colour)
+            ax.fill_between(stats["step"], stats["mean"] - stats["std"].fillna(0),
+                            stats["mean"] + stats["std"].fillna(0), alpha=0.2, color=colour)
+            provenance["panels"][str(panel)][str(line)] = sorted(part["run"].dropna().unique().tolist())
+        ax.set_title(_panel_title(key, panel, rows))
+        ax.set_xlabel("env steps")
+        ax.set_ylabel(ylabel)
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return save_figure(ctx, paper_id, fig, provenance)
+
+
+def _has_train(metric: str, method: str | None = None):
+    def check(ctx: Context) -> bool:
+        rows = ctx.frame[(ctx.frame["source"] == "train") & (ctx.frame["metric"] == metric)]
+        return not rows.empty and (method is None or (rows["method"] == method).any())
+    return check
+
+
+LEARNING = "evaluation return (mean ± std over seeds)"
+for _id, _title in (("fig6", "Learning curves (ManyWorld; DMC with natural video)"),
+                    ("fig9a", "Cheetah Run with 16 background videos"),
+                    ("fig10", "Dreamer with and without video background on the DMC domains"),
+                    ("fig11", "TIA against Dreamer on the DMC domains")):
+    register(_id, _title, "figure", "eval/return curves in the runs' metrics.jsonl", _has_train("eval/return"))(
+        lambda ctx, _id=_id, _title=_title: curve_figure(ctx, _id, "eval/return", LEARNING, _title))
+
+
+@register("fig8", "Reward dissociation: reward NLL of the task head, the adversary and a mean predictor", "figure",
+          "TIA runs' reward_loss / adversary_reward_loss / mean_predictor_loss", _has_train("adversary_reward_loss", "tia"))
+def fig8(ctx: Context) -> list[Path]:
+    frame = ctx.frame[(ctx.frame["source"] == "train") & (ctx.frame["method"] == "tia")]
+    metrics = {"reward_loss": "task model", "adversary_reward_loss": "distractor model (adversary)",
+               "mean_predictor_loss": "mean predictor"}
+    frame = frame[frame["metric"].isin(metrics)].copy()
+    frame["metric"] = frame["metric"].map(metrics)
+    key = _panel_key(frame)
+    panels = list(dict.fromkeys(frame[key].dropna()))
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.2), squeeze=False)
+    provenance: dict[str, Any] = {"panels": {}}
+    for ax, panel in zip(axes[0], panels):
+        rows = frame[frame[key] == panel]
+        for name, part in rows.groupby("metric", sort=False):
+            stats = part.groupby("step")["value"].agg(["mean", "std"]).reset_index()
+            ax.plot(stats["step"], stats["mean"], label=name)
+            ax.fill_between(stats["step"], stats["mean"] - stats["std"].fillna(0),
+                            stats["mean"] + stats["std"].fillna(0), alpha=0.2)
+        ax.axhline(0.919, color="grey", linestyle=":", linewidth=1, label="lower bound 0.919")
+        ax.set_title(_panel_title(key, panel, rows))
+        ax.set_xlabel("env steps")
+        ax.set_ylabel("reward NLL, -ln p(r)")
+        ax.legend(fontsize=7)
+        provenance["panels"][str(panel)] = sorted(rows["run"].dropna().unique().tolist())
+    fig.suptitle("Reward dissociation during learning (TIA)", fontsize=10)
+    fig.tight_layout()
+    return save_figure(ctx, "fig8", fig, provenance)
+
+
+def _finals(ctx: Context) -> pd.DataFrame:
+    frame = ctx.frame
+    first = ctx.experiment.evaluations[0].name if ctx.experiment.evaluations else "in_domain"
+    return frame[(frame["source"] == "eval") & (frame["metric"] == "return") & (frame["eval"] == first)]
+
+
+def _has_finals(column: str | None = None):
+    def check(ctx: Context) -> bool:
+        finals = _finals(ctx)
+        return not finals.empty and (column is None or finals[column].nunique() > 1)
+    return check
+
+
+def final_bars(ctx: Context, paper_id: str, x: str, title: str, xlabel: str) -> list[Path]:
+    finals = _finals(ctx)
+    groups = list(dict.fromkeys(finals["background"].fillna("-")))
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.5 * len(groups), 3.2), squeeze=False)
+    provenance: dict[str, Any] = {}
+    for ax, group in zip(axes[0], groups):
+        part = finals[finals["background"].fillna("-") == group]
+        for method, rows in part.groupby("method", sort=False):
+            stats = rows.groupby(x)["value"].agg(["mean", "std"]).reset_index()
+            ax.errorbar(stats[x].astype(str), stats["mean"], yerr=stats["std"].fillna(0), marker="o", capsize=3,
+                        label=METHOD_NAMES.get(method, method), color=COLOURS.get(method))
+            provenance[f"{group}/{method}"] = rows["run"].tolist()
+        ax.set_title(f"background: {group}")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("final return")
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return save_figure(ctx, paper_id, fig, provenance)
+
+
+for _id in ("fig1", "fig9c"):
+    register(_id, "Final return against model size (width multiplier), clean vs video background", "figure",
+             "final evaluations of runs at several model.width values", _has_finals("width"))(
+        lambda ctx, _id=_id: final_bars(ctx, _id, "width", "Model capacity", "model width multiplier"))
+
+
+@register("fig7", "Final returns per task (Atari games in the paper)", "figure",
+          "final evaluations on several tasks", _has_finals("task"))
+def fig7(ctx: Context) -> list[Path]:
+    return final_bars(ctx, "fig7", "task", "Final return per task", "task")
+
+
+@register("fig9b", "Final returns against the number of background videos (box plot)", "figure",
+          "final evaluations of runs with several env.num_videos values", _has_finals("cell"))
+def fig9b(ctx: Context) -> list[Path]:
+    finals = _finals(ctx)
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+    labels, data = [], []
+    for cell, rows in finals.groupby("cell", sort=False):
+        labels.append(cell.replace(",", "\n"))
+        data.append(rows["value"].tolist())
+    ax.boxplot(data)
+    ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=6)
+    ax.set_ylabel("final return")
+    fig.tight_layout()
+    return save_figure(ctx, "fig9b", fig, {"cells": dict(zip(labels, data))})

@@ -1,0 +1,212 @@
+"""Tables: the transfer tables (paper Tables 3 and 4), the lambda table (Table 2) and the t-tests."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import yaml
+
+from tia.config import config_dir
+from tia.rundir import atomic_write_json, atomic_write_text
+
+from pipeline import dag
+from pipeline.renderers import Context, register
+from pipeline.stats import mean_std, welch_t_test
+
+METHOD_NAMES = {"dreamer": "Dreamer", "tia": "TIA", "inverse": "Dreamer-Inverse", "random": "Random policy",
+                "servo": "Servo policy"}
+BACKGROUND_NAMES = {"none": "No Bg", "video": "Video", "noise": "Noise"}
+EVAL_NAMES = {"in_domain": "In-domain", "transfer": "Transfer"}
+
+
+def _fmt(mean: float, std: float) -> str:
+    return f"{mean:.1f} ± {std:.1f}"
+
+
+def write_table(ctx: Context, paper_id: str, header: list[str], rows: list[list[str]], caption: str,
+                provenance: dict[str, Any]) -> list[Path]:
+    """Markdown, LaTeX (booktabs) and a JSON sidecar with the data behind every cell."""
+    out = ctx.out_dir
+    md = [f"**{caption}**", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    md += ["| " + " | ".join(row) + " |" for row in rows]
+    atomic_write_text(out / f"{paper_id}.md", "\n".join(md) + "\n")
+
+    def tex(cell: str) -> str:
+        return (cell.replace("±", r"$\pm$").replace("_", r"\_").replace("%", r"\%").replace("λ", r"$\lambda$")
+                .replace("&", r"\&"))
+
+    latex = [r"\begin{table}[h]", r"\centering", rf"\caption{{{tex(caption)}}}", rf"\label{{tab:{paper_id}}}",
+             r"\begin{tabular}{l" + "l" * (len(header) - 1) + "}", r"\toprule",
+             " & ".join(tex(h) for h in header) + r" \\", r"\midrule"]
+    latex += [" & ".join(tex(c) for c in row) + r" \\" for row in rows]
+    latex += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
+    atomic_write_text(out / f"{paper_id}.tex", "\n".join(latex) + "\n")
+    atomic_write_json(out / f"{paper_id}.json", {"caption": caption, "header": header, "rows": rows,
+                                                  "cells": provenance})
+    return [out / f"{paper_id}.md", out / f"{paper_id}.tex", out / f"{paper_id}.json"]
+
+
+def _has_evals(ctx: Context) -> bool:
+    return bool(((ctx.frame["source"] == "eval") & (ctx.frame["metric"] == "return")).any())
+
+
+def _column_label(labels: dict[str, Any], keys: tuple[str, ...]) -> str:
+    parts = [METHOD_NAMES.get(labels["method"], labels["method"])]
+    for key in keys:
+        value = labels[key]
+        parts.append(BACKGROUND_NAMES.get(value, str(value)) if key == "background" else str(value))
+    return ", ".join(parts)
+
+
+def _budget_caption(ctx: Context) -> str:
+    experiment = ctx.experiment
+    runs = ctx.sources.get("runs", {})
+    steps = sorted({r.config["budget"]["steps"] for r in experiment.runs})
+    updates = [v["updates"] for v in runs.values() if v.get("updates") is not None]
+    wall = [v["wall_time_s"] for v in runs.values() if v.get("wall_time_s") is not None]
+    widths = sorted({r.config["model"]["width"] for r in experiment.runs})
+    text = (f"budget '{experiment.budget}': {', '.join(f'{s:,}' for s in steps)} env steps per run, "
+            f"seeds {', '.join(map(str, experiment.seeds))}, model width {', '.join(map(str, widths))}")
+    if updates:
+        text += f", {sum(updates) / len(updates):,.0f} updates per run"
+    if wall:
+        text += f", {sum(wall) / 60:.1f} CPU-job minutes in all ({sum(wall) / len(wall) / 60:.1f} per run)"
+    return text
+
+
+def _reference(frame: pd.DataFrame, policy: str, eval_name: str, env: dict[str, Any]) -> tuple[float, float] | None:
+    """(mean, std over episodes) of a scripted policy evaluated on ``env``, if it was."""
+    match = (frame["source"] == "reference") & (frame["method"] == policy) & (frame["eval"] == eval_name)
+    for key in ("task", "background", "distractors"):
+        if env.get(key) is not None:
+            match &= frame[key].astype(str) == str(env[key])
+    match &= frame["env"] == env["name"]
+    values = dict(zip(frame[match]["metric"], frame[match]["value"]))
+    return (values["return"], values.get("return_std", math.nan)) if "return" in values else None
+
+
+def transfer_table(ctx: Context, paper_id: str, column_keys: tuple[str, ...], group_key: str | None,
+                   title: str) -> list[Path]:
+    experiment, frame = ctx.experiment, ctx.frame
+    evals = frame[(frame["source"] == "eval") & (frame["metric"] == "return")]
+    paper = {(c["method"], *(c.get(k) for k in column_keys), c.get(group_key) if group_key else None, c["eval"]):
+             (c["mean"], c["std"]) for c in (ctx.reference(paper_id) or {}).get("cells", [])}
+    eval_keys = {(v["run"], v["name"]): k for k, v in ctx.sources.get("evaluations", {}).items() if v.get("run")}
+    columns: list[tuple] = []
+    column_runs: dict[tuple, list] = {}
+    for run in experiment.runs:
+        column = (run.labels["method"], *(run.labels[k] for k in column_keys))
+        group = run.labels[group_key] if group_key else None
+        if (column, group) not in column_runs:
+            column_runs[(column, group)] = []
+            if column not in columns:
+                columns.append(column)
+        column_runs[(column, group)].append(run)
+    groups = list(dict.fromkeys(run.labels[group_key] if group_key else None for run in experiment.runs))
+    header = ["Training condition"] + [_column_label(dict(zip(("method", *column_keys), c)), column_keys)
+                                       for c in columns]
+    rows, provenance = [], {}
+    total = len(experiment.seeds)
+    for group in groups:
+        for evaluation in experiment.evaluations:
+            label = EVAL_NAMES.get(evaluation.name, evaluation.name)
+            row = [f"{group}: {label}" if group else label]
+            for column in columns:
+                runs = column_runs.get((column, group), [])
+                values = evals[(evals["eval"] == evaluation.name) & evals["run"].isin([r.key for r in runs])]
+                if values.empty:
+                    cell = f"missing (0/{total} seeds)"
+                else:
+                    cell = _fmt(*mean_std(values["value"].tolist()))
+                    if len(values) < total:
+                        cell += f" ({len(values)}/{total} seeds)"
+                    elif total == 1:
+                        cell += " (1 seed)"
+                reference = paper.get((*column, group, evaluation.name))
+                if reference:
+                    cell += f" [paper {_fmt(*reference)}]"
+                row.append(cell)
+                provenance[f"{row[0]} / {_column_label(dict(zip(('method', *column_keys), column)), column_keys)}"] = {
+                    "values": values["value"].tolist(), "runs": values["run"].tolist(),
+                    "evaluations": [eval_keys.get((r, evaluation.name)) for r in values["run"]],
+                    "paper": reference}
+            rows.append(row)
+        for policy in experiment.references:
+            for evaluation in experiment.evaluations:
+                row = [f"{METHOD_NAMES.get(policy, policy)}, {EVAL_NAMES.get(evaluation.name, evaluation.name).lower()}"
+                       + (f" ({group})" if group else "")]
+                for column in columns:
+                    runs = column_runs.get((column, group), [])
+                    if not runs:
+                        row.append("-")
+                        continue
+                    found = _reference(frame, policy, evaluation.name, dag.eval_env(runs[0].config, evaluation))
+                    row.append(_fmt(*found) if found else "missing")
+                rows.append(row)
+    caption = (f"{title} Ours: mean ± std over seeds of each run's mean return over "
+               f"{', '.join(f'{e.episodes} {e.name}' for e in experiment.evaluations)} episodes "
+               f"(references: mean ± std over episodes); [paper] = the paper's value. {_budget_caption(ctx)}.")
+    return write_table(ctx, paper_id, header, rows, caption, provenance)
+
+
+@register("table4", "ManyWorld transfer to three distractors (Dreamer 0/1/2, TIA 1/2)", "table",
+          "final evaluations of ManyWorld runs, in-domain and with 3 distractors", _has_evals)
+def table4(ctx: Context) -> list[Path]:
+    return transfer_table(ctx, "table4", ("distractors",), None,
+                          "ManyWorld transfer performance: transfer to three distraction blocks.")
+
+
+@register("table3", "DMC transfer to another video class (Hopper Stand, Walker Run, Cheetah Run)", "table",
+          "final evaluations of DMC runs trained without/with video/noise backgrounds, in-domain and on "
+          "the transfer video class", _has_evals)
+def table3(ctx: Context) -> list[Path]:
+    return transfer_table(ctx, "table3", ("background",), "task",
+                          "DeepMind Control transfer performance: transfer to another video class as background.")
+
+
+def lambda_entries() -> list[dict[str, Any]]:
+    return yaml.safe_load((config_dir() / "lambdas.yaml").read_text())
+
+
+@register("table2", "TIA's lambda_Radv / lambda_Os per domain (from configs/lambdas.yaml)", "table",
+          "configs/lambdas.yaml", lambda ctx: True, from_configs=True)
+def table2(ctx: Context) -> list[Path]:
+    rows = [[e["label"], f"{e['lambda_radv']:g}", f"{e['lambda_os']:g}"] for e in lambda_entries()]
+    return write_table(ctx, "table2", ["Domain and Task", "λ_Radv", "λ_Os"], rows,
+                       "Hyperparameters of TIA per domain, as configured (configs/lambdas.yaml).",
+                       {"source": str(config_dir() / "lambdas.yaml")})
+
+
+def _final_returns(frame: pd.DataFrame) -> pd.DataFrame:
+    return frame[(frame["source"] == "eval") & (frame["metric"] == "return")]
+
+
+@register("text_ttest", "Welch's t-test, TIA vs Dreamer, final in-domain returns per task", "table",
+          "final in-domain evaluations of TIA and Dreamer runs on the same tasks",
+          lambda ctx: _final_returns(ctx.frame)["method"].isin(["tia"]).any()
+          and _final_returns(ctx.frame)["method"].isin(["dreamer"]).any())
+def text_ttest(ctx: Context) -> list[Path]:
+    finals = _final_returns(ctx.frame)
+    finals = finals[finals["eval"] == ctx.experiment.evaluations[0].name]
+    key = "task" if finals["task"].notna().any() else "distractors"
+    paper = {c["task"]: c for c in (ctx.reference("text_ttest") or {}).get("cells", [])}
+    rows, provenance = [], {}
+    for group, part in finals.groupby(key, sort=False):
+        tia, dreamer = part[part["method"] == "tia"]["value"], part[part["method"] == "dreamer"]["value"]
+        if len(tia) < 2 or len(dreamer) < 2:
+            continue
+        t, p, dof = welch_t_test(tia.tolist(), dreamer.tolist())
+        ref = paper.get(group)
+        rows.append([str(group), f"{t:.2f}", f"{p:.3f}", f"{dof:.1f}", f"{len(tia)}/{len(dreamer)}",
+                     f"t={ref['t']}, p={ref['p']}" if ref else "-"])
+        provenance[str(group)] = {"tia": tia.tolist(), "dreamer": dreamer.tolist()}
+    return write_table(ctx, "text_ttest", [key, "t", "p (two-sided)", "dof", "seeds TIA/Dreamer", "paper"], rows,
+                       "Welch's t-test of TIA against Dreamer on the final in-domain return.", provenance)
+
+
+def load_json(path: Path) -> Any:
+    return json.loads(path.read_text())

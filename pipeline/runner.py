@@ -1,0 +1,159 @@
+"""Decides what an experiment still needs, runs it with an executor, then aggregates and renders."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any, TextIO
+
+from tia.rundir import atomic_write_json, read_metrics
+
+from pipeline import dag
+from pipeline.dag import Node
+from pipeline.executors import Executor, Outcome, SlurmExecutor
+from pipeline.experiments import Experiment
+from pipeline.store import Lock, Store
+
+
+def manifest_path(store: Store, experiment: Experiment):
+    return store.experiment_dir(experiment.name) / "manifest.json"
+
+
+def read_manifest(store: Store, experiment: Experiment) -> dict[str, Any]:
+    path = manifest_path(store, experiment)
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def plan(experiment: Experiment, store: Store) -> list[tuple[Node, str, str]]:
+    """Every node with its state and, for those that would run, why."""
+    manifest = read_manifest(store, experiment)
+    return [(node, *dag.state(node, store, manifest)) for node in dag.build(experiment)]
+
+
+def format_plan(rows: list[tuple[Node, str, str]]) -> str:
+    lines = []
+    for node, state, reason in rows:
+        lines.append(f"  [{state:>7}] {node.kind:<9} {node.title}" + (f"  <- {reason}" if reason else "")
+                     + f"  ({node.key})")
+    counts: dict[str, int] = {}
+    for _, state, _ in rows:
+        counts[state] = counts.get(state, 0) + 1
+    lines.append("  " + ", ".join(f"{n} {s}" for s, n in sorted(counts.items())))
+    return "\n".join(lines)
+
+
+@dataclass
+class Progress:
+    """One status line on stderr: stages done/total, env steps of running runs, ETA."""
+
+    total: int
+    stream: TextIO = sys.stderr
+    start: float = field(default_factory=time.time)
+    last: float = 0.0
+
+    def show(self, done: int, running: list[Node], store: Store, force: bool = False) -> None:
+        now = time.time()
+        if not force and now - self.last < 5:
+            return
+        self.last = now
+        steps = []
+        for node in running:
+            if node.kind == dag.TRAIN:
+                lines = read_metrics(store.run_dir(node.key))
+                total = node.payload["config"]["budget"]["steps"]
+                steps.append(f"{lines[-1]['env_step'] if lines else 0}/{total}")
+        elapsed = now - self.start
+        eta = f", ETA {elapsed / done * (self.total - done) / 60:.1f} min" if done else ""
+        running_text = f" | running {len(running)}" + (f" (env steps {', '.join(steps)})" if steps else "")
+        print(f"[pipeline] {done}/{self.total} stages done{running_text} | {elapsed / 60:.1f} min{eta}",
+              file=self.stream, flush=True)
+
+
+def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bool = False,
+        device: str = "cpu") -> dict[str, Any]:
+    """Run every node not done; returns {"failed": {key: error}, "done": n}."""
+    rows = plan(experiment, store)
+    nodes = {node.key: node for node, _, _ in rows}
+    done = {node.key for node, state, _ in rows if state == "done"}
+    failed: dict[str, str] = {}
+    if isinstance(executor, SlurmExecutor):
+        executor.bind(store)
+    locks: dict[str, Lock] = {}
+    running: dict[str, Node] = {}
+    waiting_elsewhere: set[str] = set()
+    for node, state, _ in rows:  # jobs of an earlier pipeline process that are still in the queue
+        status = store.read_status(node.key)
+        if state == "running" and isinstance(executor, SlurmExecutor) and status.get("slurm_job"):
+            executor.adopt(node.key, status["slurm_job"])
+            running[node.key] = node
+    progress = Progress(len(nodes))
+    stop_scheduling = False
+    try:
+        while True:
+            ready = [n for k, n in nodes.items() if k not in done and k not in failed and k not in running
+                     and all(d in done for d in n.deps)] if not stop_scheduling else []
+            blocked = [k for k, n in nodes.items() if k not in done and k not in failed and k not in running
+                       and any(d in failed for d in n.deps)]
+            for key in blocked:
+                failed[key] = "skipped: a stage it depends on failed"
+            batch = []
+            for node in ready:
+                if executor.active() + len(batch) >= executor.capacity:
+                    break
+                if dag.is_complete(node, store):  # finished meanwhile by another pipeline process
+                    done.add(node.key)
+                    waiting_elsewhere.discard(node.key)
+                    continue
+                lock = Lock(store.lock_path(node.key))
+                if not lock.acquire():
+                    waiting_elsewhere.add(node.key)
+                    continue
+                waiting_elsewhere.discard(node.key)
+                locks[node.key] = lock
+                running[node.key] = node
+                store.write_status(node.key, state="queued", error=None) if node.kind != dag.TRAIN else None
+                batch.append({"key": node.key, "kind": node.kind, "payload": node.payload,
+                              "results": str(store.root.resolve()), "figures": str(store.figures.resolve()),
+                              "device": device})
+            if batch:
+                executor.submit(batch)
+            for outcome in executor.poll():
+                _finish(outcome, running, locks, done, failed)
+                if not outcome.ok and not keep_going:
+                    stop_scheduling = True
+            progress.show(len(done), list(running.values()), store)
+            if not running and (stop_scheduling or not ready) and not waiting_elsewhere:
+                remaining = [k for k in nodes if k not in done and k not in failed]
+                if not remaining or stop_scheduling:
+                    break
+            time.sleep(0.2 if executor.name == "debug" else 1.0)
+    finally:
+        executor.shutdown()
+        for lock in locks.values():
+            lock.release()
+    progress.show(len(done), [], store, force=True)
+    _write_manifest(experiment, store, rows, done)
+    return {"failed": failed, "done": len(done), "total": len(nodes)}
+
+
+def _finish(outcome: Outcome, running: dict[str, Node], locks: dict[str, Lock], done: set[str],
+            failed: dict[str, str]) -> None:
+    running.pop(outcome.key, None)
+    lock = locks.pop(outcome.key, None)
+    if lock:
+        lock.release()
+    if outcome.ok:
+        done.add(outcome.key)
+    else:
+        failed[outcome.key] = outcome.message
+        print(f"[pipeline] stage {outcome.key} failed: {outcome.message}", file=sys.stderr, flush=True)
+
+
+def _write_manifest(experiment: Experiment, store: Store, rows, done: set[str]) -> None:
+    """The last finished node of each slot of the experiment, so that the next --dry-run can say
+    what changed since (a slot whose new node is not done keeps its previous entry)."""
+    nodes = read_manifest(store, experiment).get("nodes", {})
+    nodes.update({node.slot: dag.manifest_entry(node) for node, _, _ in rows if node.key in done})
+    atomic_write_json(manifest_path(store, experiment), {"experiment": experiment.name, "nodes": nodes})

@@ -1,0 +1,55 @@
+"""Statistics of the paper's tables and text, and of modern RL reporting.
+
+* :func:`mean_std`: mean and sample standard deviation (ddof 1) over seeds, as the tables report;
+* :func:`welch_t_test`: Welch's unequal-variance t-test between two methods (the appendix's t, p);
+* :func:`iqm` and :func:`iqm_confidence_interval`: interquartile mean over runs, with a seeded
+  stratified bootstrap (runs resampled within each task) percentile interval.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+from scipy import stats as scipy_stats
+
+
+def mean_std(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and sample std (ddof = 1; 0 for a single value)."""
+    array = np.asarray(values, dtype=float)
+    if array.size == 0:
+        return math.nan, math.nan
+    return float(array.mean()), float(array.std(ddof=1)) if array.size > 1 else 0.0
+
+
+def welch_t_test(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
+    """(t, two-sided p, Welch-Satterthwaite degrees of freedom) for mean(a) - mean(b)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    t = (a.mean() - b.mean()) / math.sqrt(va + vb)
+    dof = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
+    p = 2 * scipy_stats.t.sf(abs(t), dof)
+    return float(t), float(p), float(dof)
+
+
+def iqm(values: Sequence[float]) -> float:
+    """Mean of the middle 50 % (scipy's trim_mean with 25 % cut on each side)."""
+    return float(scipy_stats.trim_mean(np.asarray(values, dtype=float), 0.25))
+
+
+def iqm_confidence_interval(scores: dict[str, Sequence[float]], confidence: float = 0.95, samples: int = 2000,
+                            seed: int = 0) -> tuple[float, float, float]:
+    """IQM over all runs of all tasks, and its stratified-bootstrap percentile interval.
+
+    ``scores`` maps a task to its runs' scores; each bootstrap sample redraws every task's runs with
+    replacement (keeping the number per task), as rliable does.
+    """
+    rng = np.random.default_rng(seed)
+    tasks = [np.asarray(v, dtype=float) for v in scores.values() if len(v)]
+    point = iqm(np.concatenate(tasks))
+    draws = np.empty(samples)
+    for i in range(samples):
+        draws[i] = iqm(np.concatenate([t[rng.integers(0, len(t), len(t))] for t in tasks]))
+    alpha = (1 - confidence) / 2
+    return point, float(np.quantile(draws, alpha)), float(np.quantile(draws, 1 - alpha))

@@ -1,0 +1,81 @@
+"""Runs one stage instance (a training run or an evaluation) and records its outcome.
+
+The only place where the pipeline calls the learner, through its public API: ``tia.train.train``
+and ``tia.evaluate.evaluate`` / ``evaluate_policy``. Executors call :func:`execute` in-process
+(debug), in a subprocess (``python -m pipeline.worker <job.json>``, local) or in a Slurm job.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import traceback
+from pathlib import Path
+from typing import Any, Callable
+
+from tia.rundir import atomic_write_json
+
+from pipeline.dag import EVAL, REFERENCE, TRAIN
+from pipeline.store import Store
+
+
+def _summary(returns: list[float]) -> dict[str, Any]:
+    mean = sum(returns) / len(returns)
+    return {"returns": returns, "mean": mean,
+            "std": math.sqrt(sum((r - mean) ** 2 for r in returns) / len(returns))}
+
+
+def execute(job: dict[str, Any], should_stop: Callable[[], bool] | None = None) -> bool:
+    """Run a job; True when its output is complete, False when it stopped early (to be resumed).
+    Failures are recorded in the stage's status and re-raised."""
+    store = Store.at(job["results"], job["figures"])
+    key, kind, payload = job["key"], job["kind"], job["payload"]
+    try:
+        if kind == TRAIN:
+            from tia.train import train
+
+            config = {**payload["config"], "threads": job.get("threads", 0), "device": job.get("device", "cpu")}
+            store.run_dir(key).mkdir(parents=True, exist_ok=True)
+            store.write_status(key, state="running", kind=kind)
+            finished = train(config, store.run_dir(key), progress=False, should_stop=should_stop)
+            store.write_status(key, state="done" if finished else "interrupted", error=None)
+            return finished
+        if kind == EVAL:
+            from tia.evaluate import evaluate
+
+            if job.get("threads"):
+                import torch
+
+                torch.set_num_threads(job["threads"])
+            returns = evaluate(store.run_dir(payload["run"]), payload["env"], payload["episodes"], payload["seed"],
+                               job.get("device", "cpu"))
+        elif kind == REFERENCE:
+            from tia.config import ENV_CONFIGS, _build_tagged
+            from tia.evaluate import evaluate_policy
+
+            env = _build_tagged(payload["env"], ENV_CONFIGS, "env")
+            returns = evaluate_policy(payload["policy"], env, payload["episodes"], payload["seed"])
+        else:
+            raise ValueError(f"unknown job kind '{kind}'")
+        atomic_write_json(store.eval_path(key), {**payload, **_summary(returns), "kind": kind})
+        return True
+    except BaseException as error:
+        if not isinstance(error, KeyboardInterrupt):
+            store.write_status(key, state="failed", kind=kind, error=traceback.format_exc())
+        raise
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    job = json.loads(Path(args[0]).read_text())
+    try:
+        execute(job)
+    except Exception:  # recorded in stage.json; the exit code tells the executor
+        traceback.print_exc()
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,66 @@
+# The paper's own numbers: Fu, Yang, Agrawal, Jaakkola, "Learning Task Informed Abstractions",
+# ICML 2021 (shared/paper/tia_icml2021.tex). Each entry says where in the paper it stands.
+# These are shown BESIDE this project's numbers in the rendered tables, never instead of them;
+# no other file of the project carries a paper number.
+
+table4:
+  source: "Appendix, Table 4 (tab:transfer_many): ManyWorld transfer to three distraction blocks; mean +/- std over seeds"
+  cells:
+    - {method: dreamer, distractors: 0, eval: in_domain, mean: 246.0, std: 3.5}
+    - {method: dreamer, distractors: 1, eval: in_domain, mean: 242.9, std: 5.4}
+    - {method: dreamer, distractors: 2, eval: in_domain, mean: 217.4, std: 29.3}
+    - {method: tia, distractors: 1, eval: in_domain, mean: 246.1, std: 1.7}
+    - {method: tia, distractors: 2, eval: in_domain, mean: 245.8, std: 1.8}
+    - {method: dreamer, distractors: 0, eval: transfer, mean: 192.6, std: 18.9}
+    - {method: dreamer, distractors: 1, eval: transfer, mean: 198.4, std: 27.4}
+    - {method: dreamer, distractors: 2, eval: transfer, mean: 192.0, std: 35.1}
+    - {method: tia, distractors: 1, eval: transfer, mean: 185.7, std: 21.4}
+    - {method: tia, distractors: 2, eval: transfer, mean: 233.4, std: 6.5}
+
+table3:
+  source: "Appendix, Table 3 (tab:transfer_dmc): DMC transfer to 'walking the dog' videos; mean +/- std over seeds"
+  cells:
+    - {task: hopper_stand, method: dreamer, background: none, eval: in_domain, mean: 906.8, std: 29.3}
+    - {task: hopper_stand, method: dreamer, background: video, eval: in_domain, mean: 183.8, std: 162.1}
+    - {task: hopper_stand, method: tia, background: video, eval: in_domain, mean: 596.4, std: 234.1}
+    - {task: hopper_stand, method: dreamer, background: noise, eval: in_domain, mean: 769.7, std: 205.4}
+    - {task: hopper_stand, method: tia, background: noise, eval: in_domain, mean: 744.8, std: 75.8}
+    - {task: hopper_stand, method: dreamer, background: none, eval: transfer, mean: 18.1, std: 12.1}
+    - {task: hopper_stand, method: dreamer, background: video, eval: transfer, mean: 186.2, std: 142.2}
+    - {task: hopper_stand, method: tia, background: video, eval: transfer, mean: 629.4, std: 231.5}
+    - {task: hopper_stand, method: dreamer, background: noise, eval: transfer, mean: 357.4, std: 206.7}
+    - {task: hopper_stand, method: tia, background: noise, eval: transfer, mean: 354.9, std: 136.9}
+    - {task: walker_run, method: dreamer, background: none, eval: in_domain, mean: 728.2, std: 37.8}
+    - {task: walker_run, method: dreamer, background: video, eval: in_domain, mean: 520.2, std: 84.4}
+    - {task: walker_run, method: tia, background: video, eval: in_domain, mean: 625.3, std: 64.7}
+    - {task: walker_run, method: dreamer, background: noise, eval: in_domain, mean: 737.6, std: 26.7}
+    - {task: walker_run, method: tia, background: noise, eval: in_domain, mean: 696.9, std: 43.9}
+    - {task: walker_run, method: dreamer, background: none, eval: transfer, mean: 127.4, std: 34.0}
+    - {task: walker_run, method: dreamer, background: video, eval: transfer, mean: 530.9, std: 76.9}
+    - {task: walker_run, method: tia, background: video, eval: transfer, mean: 645.3, std: 78.4}
+    - {task: walker_run, method: dreamer, background: noise, eval: transfer, mean: 341.1, std: 108.9}
+    - {task: walker_run, method: tia, background: noise, eval: transfer, mean: 345.5, std: 138.0}
+    - {task: cheetah_run, method: dreamer, background: none, eval: in_domain, mean: 876.3, std: 36.0}
+    - {task: cheetah_run, method: dreamer, background: video, eval: in_domain, mean: 325.7, std: 96.6}
+    - {task: cheetah_run, method: tia, background: video, eval: in_domain, mean: 556.6, std: 167.7}
+    - {task: cheetah_run, method: dreamer, background: noise, eval: in_domain, mean: 754.9, std: 67.0}
+    - {task: cheetah_run, method: tia, background: noise, eval: in_domain, mean: 734.2, std: 163.4}
+    - {task: cheetah_run, method: dreamer, background: none, eval: transfer, mean: 21.1, std: 7.7}
+    - {task: cheetah_run, method: dreamer, background: video, eval: transfer, mean: 312.6, std: 115.7}
+    - {task: cheetah_run, method: tia, background: video, eval: transfer, mean: 557.4, std: 194.6}
+    - {task: cheetah_run, method: dreamer, background: noise, eval: transfer, mean: 227.0, std: 75.1}
+    - {task: cheetah_run, method: tia, background: noise, eval: transfer, mean: 309.5, std: 233.2}
+
+text_ttest:
+  source: "Appendix, 'The learning curves for the DMC domains...': two-tailed test, TIA vs Dreamer at 1M steps (video backgrounds)"
+  cells:
+    - {task: hopper_stand, t: 3.17, p: 0.014}
+    - {task: walker_run, t: 2.28, p: 0.052}
+    - {task: cheetah_run, t: 2.21, p: 0.061}
+
+text_pixel_share:
+  source: "Appendix, Performance Gap section: ratio of pixels replaced by the background video"
+  cells:
+    - {domain: walker, percent: 63}
+    - {domain: hopper, percent: 77}
+    - {domain: cheetah, percent: 83}

@@ -1,0 +1,206 @@
+"""Speed and memory of the learner: ``python -m tia.bench [options]``.
+
+For each method and model size it prints the world-model and behaviour parts of one update, the
+updates per second, the achieved GFLOP/s of the update (FLOPs counted by torch's flop counter)
+beside the GFLOP/s of a large fp32 matrix multiply on the same threads in the same process (the
+practical limit), the env steps per second of collection (env + rendering + policy), and the peak
+resident memory. Every configuration runs in a fresh subprocess so that its peak memory is its own.
+
+    python -m tia.bench                       # Dreamer and TIA at the ManyWorld and DMC sizes, CPU (and CUDA if present)
+    python -m tia.bench --sizes manyworld --methods dreamer,tia,inverse --batch 16x32 --repeats 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import resource
+import sys
+import time
+from typing import Any
+
+#: Model-size presets: (config overrides, observation shape, action dim of the env the size is for).
+SIZES = {
+    "manyworld": ([], (32, 32, 3), 2),
+    "dmc": (["env.image_size=64", "env.time_limit=1000", "env.action_repeat=2"], (64, 64, 3), 6),
+}
+MATMUL_SIZE = 4096
+
+
+def matmul_gflops(device: str, repeats: int = 5) -> float:
+    import torch
+
+    a = torch.randn(MATMUL_SIZE, MATMUL_SIZE, device=device)
+    b = torch.randn(MATMUL_SIZE, MATMUL_SIZE, device=device)
+    best = float("inf")
+    for _ in range(repeats + 1):
+        _sync(device)
+        start = time.perf_counter()
+        a @ b
+        _sync(device)
+        best = min(best, time.perf_counter() - start)
+    return 2 * MATMUL_SIZE**3 / best / 1e9
+
+
+def _sync(device: str) -> None:
+    import torch
+
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
+
+
+def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int, int] | None,
+             repeats: int, env_steps: int) -> dict[str, Any]:
+    import numpy as np
+    import torch
+    from torch.utils.flop_counter import FlopCounterMode
+
+    from tia.agents.agent import Agent
+    from tia.config import load
+    from tia.train import to_batch
+
+    if threads:
+        torch.set_num_threads(threads)
+    overrides, obs_shape, action_dim = SIZES[size]
+    config = load([f"method={method}", f"model={size}_{method}", *overrides])
+    batch_size, length = batch or (config.budget.batch_size, config.budget.batch_length)
+    torch.manual_seed(0)
+    agent = Agent(config, obs_shape, action_dim).to(device)
+    rng = np.random.default_rng(0)
+    data = to_batch({"obs": rng.integers(0, 256, (batch_size, length, *obs_shape), dtype=np.uint8),
+                     "action": rng.uniform(-1, 1, (batch_size, length, action_dim)).astype(np.float32),
+                     "reward": rng.uniform(0, 1, (batch_size, length)).astype(np.float32)}, torch.device(device))
+    wm = agent.world_model
+
+    def update() -> tuple[float, float, float]:
+        _sync(device)
+        t0 = time.perf_counter()
+        agent.optimizers.zero_grad()
+        post, _ = wm.compute_gradients(data, agent.optimizers)
+        _sync(device)
+        t1 = time.perf_counter()
+        start = post.map(lambda x: x.reshape(-1, x.shape[-1]))
+        agent.behavior.compute_gradients(wm.task.rssm, wm.reward, start, wm)
+        _sync(device)
+        t2 = time.perf_counter()
+        agent.apply_gradients()
+        _sync(device)
+        return t1 - t0, t2 - t1, time.perf_counter() - t2
+
+    update()  # warm-up: allocator, kernels, oneDNN primitives
+    with FlopCounterMode(display=False) as counter:
+        update()
+    flops = counter.get_total_flops()
+    times = np.array([update() for _ in range(repeats)])
+    wm_s, behaviour_s, apply_s = np.median(times, axis=0)
+    total = float(np.median(times.sum(1)))
+    limit = matmul_gflops(device)
+    result = {"method": method, "size": size, "device": device, "threads": torch.get_num_threads(),
+              "batch": f"{batch_size}x{length}", "world_model_params": agent.parameter_counts()["world_model"],
+              "wm_update_s": float(wm_s), "behaviour_update_s": float(behaviour_s), "apply_s": float(apply_s),
+              "update_s": total, "updates_per_s": 1 / total, "update_gflop": flops / 1e9,
+              "achieved_gflops": flops / total / 1e9, "matmul_gflops": limit,
+              "fraction_of_matmul": flops / total / 1e9 / limit}
+    if size == "manyworld":
+        result["collect_env_steps_per_s"] = _collection_rate(agent, config, env_steps)
+    if device.startswith("cuda"):
+        result["peak_gpu_mem_gib"] = torch.cuda.max_memory_allocated() / 2**30
+    result["peak_rss_gib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+    return result
+
+
+def _collection_rate(agent, config, steps: int) -> float:
+    """Env steps per second of the exploring policy on the env (rendering included)."""
+    from tia.envs import make_env
+    from tia.rollout import AgentPolicy
+
+    env = make_env(config.env)
+    policy = AgentPolicy(agent, explore=True)
+    obs, _ = env.reset(seed=0)
+    policy.reset(env, 0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+        if terminated or truncated:
+            obs, _ = env.reset()
+            policy.reset(env, 0)
+    return steps * config.env.action_repeat / (time.perf_counter() - start)
+
+
+def _worker(queue, kwargs) -> None:
+    try:
+        queue.put(_measure(**kwargs))
+    except Exception as error:  # reported in the table, the other configurations go on
+        queue.put({"method": kwargs["method"], "size": kwargs["size"], "device": kwargs["device"],
+                   "error": f"{type(error).__name__}: {error}"})
+
+
+def run_isolated(**kwargs) -> dict[str, Any]:
+    context = mp.get_context("spawn")
+    queue = context.Queue()
+    process = context.Process(target=_worker, args=(queue, kwargs))
+    process.start()
+    result = queue.get()
+    process.join()
+    return result
+
+
+COLUMNS = [("method", "{}"), ("size", "{}"), ("device", "{}"), ("threads", "{}"), ("batch", "{}"),
+           ("world_model_params", "{:,}"), ("wm_update_s", "{:.3f}"), ("behaviour_update_s", "{:.3f}"),
+           ("updates_per_s", "{:.2f}"), ("achieved_gflops", "{:.1f}"), ("matmul_gflops", "{:.1f}"),
+           ("fraction_of_matmul", "{:.0%}"), ("collect_env_steps_per_s", "{:.0f}"), ("peak_rss_gib", "{:.2f}"),
+           ("peak_gpu_mem_gib", "{:.2f}")]
+
+
+def format_table(results: list[dict[str, Any]]) -> str:
+    columns = [c for c in COLUMNS if any(c[0] in r for r in results)]
+    rows = [[fmt.format(r[key]) if key in r else "-" for key, fmt in columns] for r in results]
+    header = [key for key, _ in columns]
+    widths = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(header)]
+    lines = [" | ".join(h.ljust(w) for h, w in zip(header, widths)),
+             "-|-".join("-" * w for w in widths)]
+    lines += [" | ".join(cell.ljust(w) for cell, w in zip(row, widths)) for row in rows]
+    lines += [f"{r['method']} {r['size']} {r['device']}: {r['error']}" for r in results if "error" in r]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--methods", default="dreamer,tia", help="comma-separated: dreamer, tia, inverse")
+    parser.add_argument("--sizes", default="manyworld,dmc", help=f"comma-separated: {', '.join(SIZES)}")
+    parser.add_argument("--devices", default="auto", help="cpu, cuda, or auto (cpu, plus cuda if present)")
+    parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
+    parser.add_argument("--batch", default=None, help="BxT (default: the paper's 50x50)")
+    parser.add_argument("--repeats", type=int, default=3, help="timed updates per configuration (median)")
+    parser.add_argument("--env-steps", type=int, default=500, help="collection steps timed at the ManyWorld size")
+    parser.add_argument("--json", default=None, help="also write the results to this file")
+    args = parser.parse_args(argv)
+    methods, sizes = args.methods.split(","), args.sizes.split(",")
+    for name, valid in (("method", ("dreamer", "tia", "inverse")), ("size", tuple(SIZES))):
+        bad = [x for x in (methods if name == "method" else sizes) if x not in valid]
+        if bad:
+            parser.error(f"unknown {name} '{bad[0]}'; valid choices: {', '.join(valid)}")
+    batch = tuple(int(x) for x in args.batch.lower().split("x")) if args.batch else None
+    if args.devices == "auto":
+        import torch
+
+        devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
+    else:
+        devices = args.devices.split(",")
+    results = []
+    for device in devices:
+        for size in sizes:
+            for method in methods:
+                print(f"measuring {method} at the {size} size on {device} ...", file=sys.stderr, flush=True)
+                results.append(run_isolated(method=method, size=size, device=device, threads=args.threads,
+                                            batch=batch, repeats=args.repeats, env_steps=args.env_steps))
+    print(format_table(results))
+    if args.json:
+        with open(args.json, "w") as handle:
+            json.dump(results, handle, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
