@@ -206,13 +206,17 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
         raise ExperimentError(f"unknown slurm key '{unknown[0]}'; valid keys: {', '.join(SLURM_KEYS)}")
     runs: list[Run] = []
     for cell in _cells(spec, name):
-        base = [*cell_overrides(cell), f"budget={budget}", *spec.get("overrides", []), *run_overrides]
+        groups = [f"{k}={v}" for k, v in cell.items() if k in GROUPS]
+        keys = [o for o in cell_overrides(cell) if o not in groups]
+        # Precedence, lowest first: presets, the experiment's overrides, Table 2's lambdas, the
+        # cell's own values, the command line.
+        shared = [*groups, f"budget={budget}", *spec.get("overrides", [])]
         try:
-            config = compose(base)
-            if config["method"]["name"] == "tia" and "method.lambda_radv" not in cell:
-                base = [*base[:len(cell)], *lambda_overrides(config), *base[len(cell):]]
+            config = compose([*shared, *keys, *run_overrides])
+            table = lambda_overrides(config) if config["method"]["name"] == "tia" else []
+            table = [o for o in table if o.split("=")[0] not in cell]
             for seed in seeds:
-                overrides = [*base, f"seed={seed}"]
+                overrides = [*shared, *table, *keys, *run_overrides, f"seed={seed}"]
                 config = compose(overrides)
                 from_dict(config)
                 runs.append(Run(cell_id(cell), seed, overrides, config, run_key(config), labels(config, seed)))

@@ -13,6 +13,7 @@ when ``should_stop`` asks for it.
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -170,6 +171,9 @@ class Trainer:
         for _ in range(updates):
             batch = to_batch(self.replay.sample(budget.batch_size, budget.batch_length, self.sampler), self.device)
             metrics = self.agent.update(batch)
+            bad = [key for key, value in metrics.items() if not math.isfinite(value)]
+            if bad:
+                raise FloatingPointError(f"non-finite {bad[0]} ({metrics[bad[0]]}) at update {self.loop.updates}")
             for key, value in metrics.items():
                 self.loop.update_sums[key] = self.loop.update_sums.get(key, 0.0) + value
             self.loop.update_count += 1

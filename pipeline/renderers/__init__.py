@@ -15,13 +15,11 @@ from typing import Any, Callable
 import pandas as pd
 import yaml
 
-from tia.config import config_dir
-
 from pipeline.experiments import Experiment
 from pipeline.store import Store
 
 #: The one file that holds the paper's numbers, each labelled with its place in the paper.
-PAPER_REFERENCE = config_dir().parent / "results" / "paper_reference.yaml"
+PAPER_REFERENCE = Path(__file__).resolve().parents[2] / "results" / "paper_reference.yaml"
 
 
 @dataclasses.dataclass

@@ -1,0 +1,42 @@
+import math
+
+import numpy as np
+import pytest
+
+from pipeline.stats import iqm, iqm_confidence_interval, mean_std, welch_t_test
+
+
+def test_mean_and_sample_std():
+    mean, std = mean_std([1.0, 2.0, 3.0, 6.0])
+    assert mean == 3.0
+    assert std == pytest.approx(math.sqrt((4 + 1 + 0 + 9) / 3))
+    assert mean_std([5.0]) == (5.0, 0.0)
+    assert all(math.isnan(x) for x in mean_std([]))
+
+
+def test_welch_t_test_by_hand():
+    a, b = [10.0, 12.0, 14.0], [1.0, 2.0, 3.0, 4.0]
+    # means 12 and 2.5; variances 4 and 5/3; standard error^2 = 4/3 + 5/12 = 1.75
+    t, p, dof = welch_t_test(a, b)
+    assert t == pytest.approx(9.5 / math.sqrt(1.75))
+    assert dof == pytest.approx(1.75**2 / ((4 / 3) ** 2 / 2 + (5 / 12) ** 2 / 3))
+    from scipy import stats
+
+    assert p == pytest.approx(stats.ttest_ind(a, b, equal_var=False).pvalue)
+    assert 0 < p < 0.01
+
+
+def test_interquartile_mean_by_hand():
+    # 8 values: the middle 50 % are 3, 4, 5, 6
+    assert iqm([1, 2, 3, 4, 5, 6, 7, 100]) == pytest.approx(4.5)
+
+
+def test_stratified_bootstrap_interval_is_seeded_and_brackets_the_point():
+    scores = {"a": [1.0, 2.0, 3.0, 4.0, 5.0], "b": [10.0, 11.0, 12.0, 13.0]}
+    first = iqm_confidence_interval(scores, seed=3, samples=500)
+    assert first == iqm_confidence_interval(scores, seed=3, samples=500)
+    point, low, high = first
+    assert point == pytest.approx(iqm(np.concatenate([scores["a"], scores["b"]])))
+    assert low <= point <= high and low < high
+    # A task with identical runs contributes no spread.
+    assert iqm_confidence_interval({"c": [2.0, 2.0, 2.0]}, samples=50)[1:] == (2.0, 2.0)
