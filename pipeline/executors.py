@@ -212,11 +212,11 @@ class SlurmExecutor(Executor):
     def _executor(self):
         import submitit
 
-        executor = submitit.AutoExecutor(folder=str(self.folder / "%j"), cluster="slurm")
         s = self.settings
+        executor = submitit.AutoExecutor(folder=str(self.folder / "%j"), cluster="slurm",
+                                         slurm_max_num_timeout=s.max_num_timeout)
         params: dict[str, Any] = {"timeout_min": s.timeout_min, "cpus_per_task": s.cpus_per_task,
-                                  "mem_gb": s.mem_gb, "slurm_signal_delay_s": s.signal_delay_s,
-                                  "slurm_max_num_timeout": s.max_num_timeout, **s.extra}
+                                  "mem_gb": s.mem_gb, "slurm_signal_delay_s": s.signal_delay_s, **s.extra}
         if s.gpus_per_node:
             params["gpus_per_node"] = s.gpus_per_node
         if s.partition:

@@ -223,7 +223,8 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
         except ConfigError as error:
             raise ExperimentError(f"experiment '{name}', cell {cell_id(cell)}: {error}") from None
     evaluations = []
-    for entry in spec.get("evaluations") or [{"name": "in_domain", "episodes": 10}]:
+    entries = spec.get("evaluations")
+    for entry in [{"name": "in_domain", "episodes": 10}] if entries is None else entries:
         extra = sorted(set(entry) - {"name", "episodes", "env"})
         if extra or "name" not in entry:
             raise ExperimentError(f"evaluation {entry!r}: needs 'name'; valid keys: name, episodes, env")

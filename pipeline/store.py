@@ -2,8 +2,10 @@
 
     results/
       paper_reference.yaml     the paper's own numbers, each labelled with its place in the paper
-      runs/<key>/              a training run (tia's run-directory contract) + stage.json
+      runs/<key>/              a training run (tia's run-directory contract)
       evals/<key>.json         one evaluation (a run's policy, or a scripted policy, on one env)
+      status/<key>.json        the pipeline's record of a stage: state, error, Slurm job id
+      logs/<key>.log           output of a local worker
       locks/<key>.lock         flock held while a stage instance runs (names its host and pid)
       <experiment>/            aggregates: long.csv (tidy), manifest.json (which runs fed them)
     paper_figs/<experiment>/   rendered tables (Markdown, LaTeX) and figures (PNG, PDF)
@@ -46,9 +48,8 @@ class Store:
         return self.figures / name
 
     def status_path(self, key: str) -> Path:
-        """stage.json of a stage instance (beside a run, or beside an evaluation)."""
-        run = self.run_dir(key)
-        return run / "stage.json" if run.exists() else self.root / "evals" / f"{key}.stage.json"
+        """The pipeline's record of a stage instance: queued/running/done/failed, error, Slurm job."""
+        return self.root / "status" / f"{key}.json"
 
     def lock_path(self, key: str) -> Path:
         return self.root / "locks" / f"{key}.lock"

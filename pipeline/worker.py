@@ -71,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     job = json.loads(Path(args[0]).read_text())
     try:
         execute(job)
-    except Exception:  # recorded in stage.json; the exit code tells the executor
+    except Exception:  # recorded in the stage status; the exit code tells the executor
         traceback.print_exc()
         return 1
     return 0

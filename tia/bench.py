@@ -128,6 +128,40 @@ def _collection_rate(agent, config, steps: int) -> float:
     return steps * config.env.action_repeat / (time.perf_counter() - start)
 
 
+def env_throughput(task: str, background: str, mask: str, steps: int) -> dict[str, Any]:
+    """Agent steps per second of one DMC env (physics x action repeat, rendering, compositing)."""
+    import numpy as np
+
+    from tia.envs.dmc import DMCEnv
+
+    env = DMCEnv(task, background=background, mask=mask, seed=0)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (steps, *env.action_space.shape))
+    env.reset(seed=0)
+    for action in actions[:20]:  # warm-up
+        env.step(action)
+    start = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset(seed=1)
+    rate = steps / (time.perf_counter() - start)
+    env.close()
+    return {"task": task, "background": background, "mask": mask, "agent_steps_per_s": rate}
+
+
+def env_table(steps: int) -> str:
+    from tia.envs.pixel_share import DOMAIN_TASKS
+
+    lines = [f"{'domain':<12} {'mask':<13}" + "".join(f"{b:>10}" for b in ("none", "noise", "video"))
+             + "   (agent steps/s, action repeat 2, 64x64)"]
+    for domain, task in DOMAIN_TASKS.items():
+        for mask in ("color", "segmentation"):
+            rates = [env_throughput(task, b, mask, steps)["agent_steps_per_s"] for b in ("none", "noise", "video")]
+            lines.append(f"{domain:<12} {mask:<13}" + "".join(f"{r:>10.0f}" for r in rates))
+    return "\n".join(lines)
+
+
 def _worker(queue, kwargs) -> None:
     try:
         queue.put(_measure(**kwargs))
@@ -175,6 +209,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="timed updates per configuration (median)")
     parser.add_argument("--env-steps", type=int, default=500, help="collection steps timed at the ManyWorld size")
     parser.add_argument("--json", default=None, help="also write the results to this file")
+    parser.add_argument("--sections", default="learner,envs", help="learner, envs (DMC env throughput)")
+    parser.add_argument("--env-agent-steps", type=int, default=300, help="timed steps per DMC env")
     args = parser.parse_args(argv)
     methods, sizes = args.methods.split(","), args.sizes.split(",")
     for name, valid in (("method", ("dreamer", "tia", "inverse")), ("size", tuple(SIZES))):
@@ -188,14 +224,18 @@ def main(argv: list[str] | None = None) -> int:
         devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
     else:
         devices = args.devices.split(",")
+    sections = args.sections.split(",")
     results = []
-    for device in devices:
-        for size in sizes:
-            for method in methods:
-                print(f"measuring {method} at the {size} size on {device} ...", file=sys.stderr, flush=True)
-                results.append(run_isolated(method=method, size=size, device=device, threads=args.threads,
-                                            batch=batch, repeats=args.repeats, env_steps=args.env_steps))
-    print(format_table(results))
+    if "learner" in sections:
+        for device in devices:
+            for size in sizes:
+                for method in methods:
+                    print(f"measuring {method} at the {size} size on {device} ...", file=sys.stderr, flush=True)
+                    results.append(run_isolated(method=method, size=size, device=device, threads=args.threads,
+                                                batch=batch, repeats=args.repeats, env_steps=args.env_steps))
+        print(format_table(results))
+    if "envs" in sections:
+        print(env_table(args.env_agent_steps))
     if args.json:
         with open(args.json, "w") as handle:
             json.dump(results, handle, indent=2)

@@ -35,6 +35,7 @@ class ManyWorldConfig:
     image_size: int  # square observation size in pixels
     time_limit: int  # env steps per episode
     action_repeat: int  # env steps per agent decision (rewards summed)
+    goal_range: float  # the goal is placed uniformly in [-goal_range, goal_range]^2 metres (0: always centred)
 
 
 @dataclass(kw_only=True)

@@ -4,3 +4,4 @@ distractors: 0
 image_size: 32
 time_limit: 250
 action_repeat: 1
+goal_range: 0.2

@@ -207,4 +207,5 @@ class VideoBackground(Background):
     def provenance(self) -> dict:
         return {"kind": self.kind, "source": self.source, "mode": self.mode,
                 "videos": [label for label, _ in self.videos], "frames_sha256": frames_hash(self.videos),
-                "kinetics": not self.source.startswith(EMBEDDED_PREFIX) and None}
+                # The embedded set is known not to be Kinetics; what a user's folder holds is theirs to say.
+                "kinetics": False if self.source.startswith(EMBEDDED_PREFIX) else "unknown"}

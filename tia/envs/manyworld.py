@@ -88,13 +88,15 @@ class ManyWorldEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
-    def __init__(self, distractors: int = 0, image_size: int = 32, time_limit: int = 250, action_repeat: int = 1):
+    def __init__(self, distractors: int = 0, image_size: int = 32, time_limit: int = 250, action_repeat: int = 1,
+                 goal_range: float = SPAWN_RANGE):
         if not 0 <= distractors <= MAX_DISTRACTORS:
             raise ValueError(f"distractors must be in 0..{MAX_DISTRACTORS}, got {distractors}")
         self.distractors = distractors
         self.image_size = image_size
         self.time_limit = time_limit
         self.action_repeat = action_repeat
+        self.goal_range = goal_range
         self.model = mujoco.MjModel.from_xml_string(scene_xml(distractors))
         # Damping of 1 N s/m on a 0.1 kg block: velocity time constant 0.1 s, top speed 1 m/s.
         self.model.dof_damping[:] = 1.0
@@ -128,7 +130,7 @@ class ManyWorldEnv(gym.Env):
         mujoco.mj_resetData(self.model, self.data)
         rng = self.np_random
         self.data.qpos[:] = rng.uniform(-SPAWN_RANGE, SPAWN_RANGE, size=self.model.nq)
-        self._goal_xy = rng.uniform(-SPAWN_RANGE, SPAWN_RANGE, size=2)
+        self._goal_xy = rng.uniform(-self.goal_range, self.goal_range, size=2)
         self.data.mocap_pos[0, :2] = self._goal_xy
         # The distractors get a generator of their own so that no action can shift their draws.
         self._distractor_rng = np.random.default_rng(rng.integers(2**63))
