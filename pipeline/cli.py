@@ -42,7 +42,8 @@ def cmd_list(args: argparse.Namespace) -> int:
         steps = sum(run.config["budget"]["steps"] for run in experiment.runs)
         print(f"{name:<24} {len(experiment.runs):>5} {steps:>14,}  {', '.join(experiment.outputs)}")
         if experiment.description:
-            print(f"{'':<46}{experiment.description.strip().splitlines()[0]}")
+            text = " ".join(experiment.description.split())
+            print(f"{'':<46}{text[:110] + ('...' if len(text) > 110 else '')}")
     return 0
 
 

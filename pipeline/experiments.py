@@ -92,6 +92,7 @@ class Experiment:
     references: list[str]
     evaluation_seed: int
     slurm: dict[str, Any]
+    overrides: list[str] = dataclasses.field(default_factory=list)  # the experiment's own, for captions
 
     def run_by_key(self) -> dict[str, Run]:
         return {run.key: run for run in self.runs}
@@ -242,4 +243,4 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
     if bad:
         raise ExperimentError(f"unknown output '{bad[0]}'; valid paper ids: {', '.join(sorted(RENDERERS))}")
     return Experiment(name, spec.get("description", ""), outputs, budget, seeds, runs, evaluations, references,
-                      int(spec.get("evaluation_seed", 0)), slurm)
+                      int(spec.get("evaluation_seed", 0)), slurm, [*spec.get("overrides", []), *run_overrides])

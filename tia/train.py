@@ -178,8 +178,11 @@ class Trainer:
                 self.loop.update_sums[key] = self.loop.update_sums.get(key, 0.0) + value
             self.loop.update_count += 1
             self.loop.updates += 1
-        self._update_time += time.perf_counter() - start
-        self._session_updates += updates
+            self._session_updates += 1
+            self._update_time += time.perf_counter() - start
+            start = time.perf_counter()
+            if self.loop.updates % 10 == 0:
+                self.progress.update(self.loop.env_steps, self)
 
     def collect_episode(self) -> None:
         loop = self.loop

@@ -75,6 +75,8 @@ def _budget_caption(ctx: Context) -> str:
         text += f", {sum(updates) / len(updates):,.0f} updates per run"
     if wall:
         text += f", {sum(wall) / 60:.1f} CPU-job minutes in all ({sum(wall) / len(wall) / 60:.1f} per run)"
+    if experiment.overrides:
+        text += f"; settings changed from the presets: {', '.join(experiment.overrides)}"
     return text
 
 

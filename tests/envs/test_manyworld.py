@@ -20,7 +20,7 @@ def rollout_frames(env, seed, actions):
 
 
 def test_observation_contract():
-    env = make_env(ManyWorldConfig(distractors=2, image_size=32, time_limit=250, action_repeat=1))
+    env = make_env(ManyWorldConfig(distractors=2, image_size=32, time_limit=250, action_repeat=2, goal_range=0.2))
     obs, info = env.reset(seed=0)
     assert obs.shape == (32, 32, 3) and obs.dtype == np.uint8
     assert env.observation_space.contains(obs)
@@ -39,6 +39,9 @@ def test_same_seed_same_frames_different_seed_different_frames():
     a, _ = rollout_frames(ManyWorldEnv(distractors=3), 7, actions)
     b, _ = rollout_frames(ManyWorldEnv(distractors=3), 7, actions)
     c, _ = rollout_frames(ManyWorldEnv(distractors=3), 8, actions)
+    d, _ = rollout_frames(ManyWorldEnv(goal_range=0.2), 1, actions[:1])
+    e, _ = rollout_frames(ManyWorldEnv(goal_range=0.2), 2, actions[:1])
+    assert not np.array_equal(d[0], e[0])
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a[0], c[0])
 
@@ -53,14 +56,14 @@ def test_distractor_motion_is_independent_of_the_action():
 
 
 def test_episode_length_and_reward_range():
-    env = ManyWorldEnv(distractors=1, time_limit=30)
+    env = ManyWorldEnv(distractors=1, time_limit=30, action_repeat=1)
     episode = run_episode(env, RandomPolicy(), seed=0)
     assert len(episode["reward"]) == 31
     assert np.all(episode["reward"][1:] > 0) and np.all(episode["reward"] <= 1)
 
 
 def test_action_repeat_sums_rewards_over_env_steps():
-    env = ManyWorldEnv(time_limit=40, action_repeat=4)
+    env = ManyWorldEnv(time_limit=40, action_repeat=4, goal_range=0.2)
     episode = run_episode(env, ServoPolicy(), seed=0)
     assert len(episode["reward"]) == 11  # 40 env steps = 10 decisions
     assert episode["reward"].max() > 1.0
@@ -70,11 +73,24 @@ def test_servo_policy_scores_far_above_random():
     env = ManyWorldEnv(distractors=2)
     servo = [episode_return(run_episode(env, ServoPolicy(), seed=s)) for s in range(3)]
     random = [episode_return(run_episode(env, RandomPolicy(), seed=s)) for s in range(3)]
-    assert min(servo) > 220  # near the paper's scale (about 246)
-    assert max(random) < 100
-    assert np.mean(servo) > 4 * np.mean(random)
+    assert min(servo) > 220
+    assert max(random) < 150
+    assert np.mean(servo) > 2 * np.mean(random)
 
 
 def test_invalid_distractor_count():
     with pytest.raises(ValueError, match="distractors must be in 0..3"):
         ManyWorldEnv(distractors=4)
+
+
+def test_goal_is_centred_by_default_and_drawn_with_a_goal_range():
+    env = ManyWorldEnv()
+    env.reset(seed=3)
+    assert np.allclose(env.target_state()["goal"], 0)
+    env = ManyWorldEnv(goal_range=0.2)
+    goals = []
+    for seed in range(5):
+        env.reset(seed=seed)
+        goals.append(env.target_state()["goal"])
+    goals = np.array(goals)
+    assert np.abs(goals).max() <= 0.2 and np.ptp(goals, axis=0).min() > 0.05

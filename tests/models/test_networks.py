@@ -63,3 +63,14 @@ def test_width_multiplier_scales_every_width():
     double = dmc_agent("dreamer", 6, "model.width=2.0").parameter_counts()["world_model"]
     assert 0.2 < half / 10_272_329 < 0.3  # parameters grow with width squared
     assert 3.5 < double / 10_272_329 < 4.5
+
+
+@pytest.mark.parametrize("size", [32, 64])
+def test_decoder_equals_the_plain_transposed_convolutions(size):
+    decoder = ConvDecoder(40, 6, size, 3)
+    feat = torch.randn(5, 40)
+    x = decoder.dense(feat).reshape(5, -1, 1, 1)
+    for i, deconv in enumerate(decoder.deconvs):
+        x = deconv(x)
+        x = torch.relu(x) if i < 3 else x
+    torch.testing.assert_close(decoder(feat), x.permute(0, 2, 3, 1), rtol=1e-5, atol=1e-5)

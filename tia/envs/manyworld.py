@@ -9,17 +9,21 @@ collisions off but visual occlusion on, 32x32x3 RGB observations.
 Scene (MuJoCo, seen straight down by an orthographic camera that spans the 0.6 m square arena):
 
 * target block: blue, 10 cm square (about 5 px at 32x32), x/y slide joints, action = the two motor
-  commands in [-1, 1]. Damping makes it velocity-controlled: full command settles at 1 m/s within two
-  steps; one step is 0.05 s (5 physics steps of 10 ms), so the block moves up to 5 cm per step.
-* goal: red sphere of radius 4 cm, alpha 0.55, drawn above everything, placed uniformly at reset.
+  commands in [-1, 1]. Damping makes it velocity-controlled: a full command settles at 1 m/s within
+  0.1 s; one env step is 0.05 s (5 physics steps of 10 ms), so the block moves up to 5 cm per step.
+* goal: red sphere of radius 5.5 cm, alpha 0.8, drawn above everything. It sits at the centre, or,
+  with ``goal_range`` > 0, uniformly in [-goal_range, goal_range]^2 at every reset.
 * distractors (0 to 3): yellow, green and purple blocks of the same size, drawn *above* the target
   block so they hide it when they overlap. Each chases a random waypoint at its own speed with its own
   random generator, seeded at reset from the reset seed: their motion never depends on the action.
+* blocks start uniformly in [-0.2, 0.2]^2 m.
 
-Reward per step: ``exp(-d / 0.1)`` in (0, 1], with ``d`` the block-goal distance in metres.
-Episodes last ``time_limit`` = 250 env steps (truncation only, never termination), so returns lie in
-[0, 250]: the scripted servo policy (:mod:`tia.envs.policies`) scores about 240 (the paper's Table 4
-reports about 246 for its best agents), the uniform random policy about 25.
+Reward per env step: ``exp(-d / 0.2)`` in (0, 1], with ``d`` the block-goal distance in metres.
+Episodes last ``time_limit`` = 250 env steps (truncation only, never termination); with
+``action_repeat`` the agent decides every few env steps and receives the summed rewards. Returns
+lie in [0, 250], the scale of the paper's Table 4: the scripted servo policy
+(:mod:`tia.envs.policies`) scores about 242-246, the uniform random policy about 90 with the goal
+at the centre (about 80 with goal_range 0.2).
 """
 
 from __future__ import annotations
@@ -88,8 +92,8 @@ class ManyWorldEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
-    def __init__(self, distractors: int = 0, image_size: int = 32, time_limit: int = 250, action_repeat: int = 1,
-                 goal_range: float = SPAWN_RANGE):
+    def __init__(self, distractors: int = 0, image_size: int = 32, time_limit: int = 250, action_repeat: int = 2,
+                 goal_range: float = 0.0):
         if not 0 <= distractors <= MAX_DISTRACTORS:
             raise ValueError(f"distractors must be in 0..{MAX_DISTRACTORS}, got {distractors}")
         self.distractors = distractors

@@ -91,9 +91,14 @@ class ConvDecoder(nn.Module):
 
     def forward(self, feat: torch.Tensor) -> torch.Tensor:
         batch_shape = feat.shape[:-1]  # feat: (*B, F)
-        x = self.dense(feat.reshape(-1, feat.shape[-1]))
-        x = x.reshape(-1, self.in_dim, 1, 1).contiguous(memory_format=torch.channels_last)
-        for i, deconv in enumerate(self.deconvs):
+        x = self.dense(feat.reshape(-1, feat.shape[-1]))  # (N, in_dim), the 1x1 map
+        # A transposed conv of a 1x1 map is a matmul: (N, Cin) @ (Cin, Cout k k). PyTorch's CPU
+        # kernel is several times slower on this shape, so compute it as the matmul it is.
+        first = self.deconvs[0]
+        k = first.kernel_size[0]
+        x = (x @ first.weight.reshape(self.in_dim, -1)).reshape(-1, first.out_channels, k, k)
+        x = F.relu(x + first.bias[None, :, None, None]).contiguous(memory_format=torch.channels_last)
+        for i, deconv in enumerate(self.deconvs[1:], start=1):
             x = deconv(x)
             if i < len(self.deconvs) - 1:
                 x = F.relu(x)
