@@ -111,6 +111,10 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
                     waiting_elsewhere.add(node.key)
                     continue
                 waiting_elsewhere.discard(node.key)
+                if dag.is_complete(node, store):  # finished by another process just before we locked it
+                    lock.release()
+                    done.add(node.key)
+                    continue
                 locks[node.key] = lock
                 running[node.key] = node
                 store.write_status(node.key, state="queued", error=None) if node.kind != dag.TRAIN else None

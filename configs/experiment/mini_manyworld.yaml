@@ -12,12 +12,16 @@ overrides:
   - agent.free_nats=1.0        # 3.0 in the paper: on these simple frames the KL sits below 3 nats and the prior would not learn
   - agent.action_init_std=1.0  # 5.0 in the paper: a saturated tanh passes little gradient early on
   - agent.imagine_starts=64    # imagine from 64 posterior states per update instead of all 512
+# TIA keeps the paper's lambda_Radv (Table 2: 600 with 1 distractor, 150 with 2) but weighs the
+# distractor-only reconstruction by 0.5 instead of 2.0: with 2.0 the distractor model takes over the
+# whole reconstruction at this budget (the paper's failure type 1) and the task model never
+# captures the target block.
 cells:
   - {method: dreamer, env.distractors: 0}
   - {method: dreamer, env.distractors: 1}
   - {method: dreamer, env.distractors: 2}
-  - {method: tia, env.distractors: 1}
-  - {method: tia, env.distractors: 2}
+  - {method: tia, env.distractors: 1, method.lambda_radv: 600.0, method.lambda_os: 0.5}
+  - {method: tia, env.distractors: 2, method.lambda_radv: 150.0, method.lambda_os: 0.5}
 evaluations:
   - {name: in_domain, episodes: 10}
   - {name: transfer, episodes: 10, env: {distractors: 3}}
