@@ -9,6 +9,8 @@ An experiment file declares (every key below; see ``configs/experiment/README.md
     overrides: ["model.width=0.5"]      # applied to every run
     grid: {method: [dreamer, tia], env.distractors: [1, 2]}   # cartesian product of cell values, and/or
     cells: [{method: dreamer, env.distractors: 0}, ...]       # explicit cells
+    conditions: [{method: tia, env.background: video}, ...]   # every cell above crossed with each of these
+    exclude: [{method: tia, env.task: cup_catch}]             # cells matching every key of a rule are dropped
     evaluations: [{name: in_domain, episodes: 10}, {name: transfer, episodes: 10, env: {distractors: 3}}]
     references: [random, servo]         # scripted policies evaluated on the same envs, for scale
     evaluation_seed: 0                  # episode k of every evaluation starts from the same state
@@ -36,8 +38,8 @@ from tia.config import ConfigError, compose, config_dir, from_dict, identity
 from tia.envs.policies import SCRIPTED_POLICIES
 
 GROUPS = ("method", "env", "model")
-EXPERIMENT_KEYS = ("description", "outputs", "budget", "seeds", "overrides", "grid", "cells", "evaluations",
-                   "references", "evaluation_seed", "slurm")
+EXPERIMENT_KEYS = ("description", "outputs", "budget", "seeds", "overrides", "grid", "cells", "conditions", "exclude",
+                   "evaluations", "references", "evaluation_seed", "slurm")
 #: Keys of an experiment that a command-line ``key=value`` may change (the rest go to every run).
 EXPERIMENT_OVERRIDES = ("budget", "seeds", "evaluation_seed")
 SLURM_KEYS = ("timeout_min", "cpus_per_task", "mem_gb", "gpus_per_node", "partition", "signal_delay_s",
@@ -138,6 +140,10 @@ def _cells(spec: dict[str, Any], name: str) -> list[dict[str, Any]]:
         axes = list(grid)
         for values in itertools.product(*(grid[a] if isinstance(grid[a], list) else [grid[a]] for a in axes)):
             cells.append(dict(zip(axes, values)))
+    if spec.get("conditions"):
+        cells = [{**cell, **condition} for cell in cells for condition in spec["conditions"]]
+    excluded = spec.get("exclude") or []
+    cells = [c for c in cells if not any(all(c.get(k) == v for k, v in rule.items()) for rule in excluded)]
     if not cells:
         raise ExperimentError(f"experiment '{name}' expands to no runs: give 'cells' or a non-empty 'grid'")
     return cells
@@ -216,11 +222,13 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
             config = compose([*shared, *keys, *run_overrides])
             table = lambda_overrides(config) if config["method"]["name"] == "tia" else []
             table = [o for o in table if o.split("=")[0] not in cell]
-            for seed in seeds:
-                overrides = [*shared, *table, *keys, *run_overrides, f"seed={seed}"]
-                config = compose(overrides)
+            overrides = [*shared, *table, *keys, *run_overrides]
+            cell_config = compose(overrides)
+            for seed in seeds:  # the seed is a plain top-level key: no need to compose again
+                config = {**cell_config, "seed": seed}
                 from_dict(config)
-                runs.append(Run(cell_id(cell), seed, overrides, config, run_key(config), labels(config, seed)))
+                runs.append(Run(cell_id(cell), seed, [*overrides, f"seed={seed}"], config, run_key(config),
+                                labels(config, seed)))
         except ConfigError as error:
             raise ExperimentError(f"experiment '{name}', cell {cell_id(cell)}: {error}") from None
     evaluations = []

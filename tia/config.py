@@ -289,6 +289,10 @@ def check_dmc(env: "DMCConfig") -> None:
         if name not in EMBEDDED_CLASSES:
             raise ConfigError(f"unknown embedded video class '{name}' for 'env.video_source'; valid choices: "
                               + ", ".join(EMBEDDED_PREFIX + c for c in EMBEDDED_CLASSES))
+        available = sum(len(v) for v in EMBEDDED_CLASSES[name].values())
+        if env.num_videos > available:
+            raise ConfigError(f"'env.num_videos' is {env.num_videos} but {env.video_source} holds {available} "
+                              "videos; point env.video_source at a folder of videos (e.g. a Kinetics class)")
         return
     try:
         files = video_files(env.video_source)

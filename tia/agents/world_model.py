@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import contextlib
-from typing import Iterator, NamedTuple
+from typing import TYPE_CHECKING, Iterator, NamedTuple
 
 import torch
 from torch import nn
@@ -13,6 +13,9 @@ from tia.config import AgentConfig
 from tia.models.distributions import HALF_LOG_2PI, diag_gaussian_entropy, unit_normal_log_prob
 from tia.models.networks import MLP, ConvEncoder
 from tia.models.rssm import RSSM, State
+
+if TYPE_CHECKING:
+    from tia.models.sizes import Sizes
 
 REWARD_LAYERS = 2
 
@@ -113,3 +116,32 @@ class WorldModel(nn.Module):
 
 def reward_head(feat_size: int, units: int) -> MLP:
     return MLP(feat_size, 1, units, REWARD_LAYERS)
+
+
+class SingleModelWorldModel(WorldModel):
+    """One latent model and one optimiser: loss = kl_scale * max(KL, free_nats) - observation
+    log-likelihood - reward log-likelihood. Dreamer and Dreamer-Inverse differ only in the
+    observation term, which subclasses provide with :meth:`observation_terms`."""
+
+    def __init__(self, sizes: "Sizes", agent: AgentConfig, image_size: int, channels: int, action_dim: int):
+        super().__init__(agent)
+        self.task = LatentModel(sizes.cnn_depth, sizes.deter, sizes.stoch, image_size, channels, action_dim)
+        self.reward = reward_head(self.task.feat_size, sizes.units)
+
+    def observation_terms(self, feat: torch.Tensor, batch: Batch) -> tuple[torch.Tensor, dict]:
+        """(mean log-likelihood of the observation term, its metrics) from posterior features (B, T, F)."""
+        raise NotImplementedError
+
+    def optim_groups(self) -> list[OptimGroup]:
+        return [OptimGroup("model", [self], self.agent_config.model_lr)]
+
+    def compute_gradients(self, batch: Batch, optimizers: Optimizers) -> tuple[State, dict]:
+        cfg = self.agent_config
+        post, prior, feat = self.task.observe(batch.obs, batch.action)
+        kl_loss, metrics = self.task.kl_terms(post, prior, cfg.free_nats)
+        observation_ll, observation_metrics = self.observation_terms(feat, batch)
+        reward_ll, reward_metrics = self.reward_terms(feat, batch.reward)
+        loss = cfg.kl_scale * kl_loss - observation_ll - reward_ll
+        loss.backward()
+        metrics.update(**observation_metrics, **reward_metrics, model_loss=loss.detach())
+        return post.detach(), metrics
