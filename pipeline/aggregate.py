@@ -5,15 +5,15 @@ width, seed, run, source (train | eval | reference), eval (evaluation name), ste
 metric, value. Training curves come from each run's metrics.jsonl and final returns from the
 evaluation stages, both labelled by the run's *training* condition (``eval`` names the env it was
 evaluated on); reference policies (random, servo) appear with their policy as the method and the
-labels of the env they were evaluated on. ``sources.json`` maps every run and evaluation key to
-its files, config hash and code version.
+labels of the env they were evaluated on. ``summary.csv`` condenses the final returns per cell
+(mean +/- std, interquartile mean with a bootstrap interval); ``sources.json`` maps every run and
+evaluation key to its files, config hash and code version.
 Only finished stages contribute; what is missing is visible as fewer seeds in a cell.
 """
 
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +23,7 @@ from tia.rundir import atomic_write_json, atomic_write_text, is_done, read_metri
 
 from pipeline import dag
 from pipeline.experiments import Experiment
+from pipeline.stats import iqm_confidence_interval, mean_std
 from pipeline.store import Store
 
 COLUMNS = ["experiment", "cell", "method", "env", "task", "background", "distractors", "lambda_radv", "lambda_os",
@@ -80,11 +81,27 @@ def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[st
     return frame, sources
 
 
+def summary(frame: pd.DataFrame, seeds: int) -> pd.DataFrame:
+    """Final returns per cell and evaluation: n/N seeds, mean +/- std over seeds, and the interquartile
+    mean of the runs with its seeded stratified-bootstrap 95 % interval (strata: tasks)."""
+    finals = frame[(frame["source"] == "eval") & (frame["metric"] == "return")]
+    rows = []
+    for (cell, name), part in finals.groupby(["cell", "eval"], sort=False):
+        mean, std = mean_std(part["value"].tolist())
+        strata = {str(task): group["value"].tolist() for task, group in part.groupby(part["task"].fillna("-"))}
+        point, low, high = iqm_confidence_interval(strata, seed=0)
+        rows.append({"cell": cell, "eval": name, "method": part["method"].iloc[0], "n": len(part), "N": seeds,
+                     "mean": mean, "std": std, "iqm": point, "iqm_ci_low": low, "iqm_ci_high": high})
+    return pd.DataFrame(rows, columns=["cell", "eval", "method", "n", "N", "mean", "std", "iqm", "iqm_ci_low",
+                                       "iqm_ci_high"])
+
+
 def write(experiment: Experiment, store: Store) -> Path:
     frame, sources = collect(experiment, store)
     out = store.experiment_dir(experiment.name)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "long.csv", frame.to_csv(index=False))
+    atomic_write_text(out / "summary.csv", summary(frame, len(experiment.seeds)).to_csv(index=False))
     atomic_write_json(out / "sources.json", sources)
     return out / "long.csv"
 
@@ -98,7 +115,3 @@ def read(experiment: Experiment, store: Store) -> pd.DataFrame:
     if not path.exists() or path.stat().st_size == 0:
         return read_empty()
     return pd.read_csv(path)
-
-
-def finite(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not math.isnan(value)

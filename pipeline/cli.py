@@ -20,7 +20,7 @@ from typing import Any
 
 from tia.config import ConfigError, config_dir
 
-from pipeline import aggregate, dag, runner
+from pipeline import aggregate, runner
 from pipeline.executors import DebugExecutor, Executor, LocalExecutor, SlurmExecutor, SlurmSettings
 from pipeline.experiments import Experiment, ExperimentError, available, load
 from pipeline.renderers import RENDERERS, Context

@@ -10,7 +10,7 @@ from tia import LEARNER_VERSION
 from tia.config import from_dict, identity
 from tia.rundir import is_done, read_metrics
 
-from pipeline.experiments import Evaluation, Experiment, Run, digest
+from pipeline.experiments import Evaluation, Experiment, digest
 from pipeline.store import Lock, Store
 
 TRAIN, EVAL, REFERENCE = "train", "evaluate", "reference"
@@ -112,7 +112,3 @@ def manifest_entry(node: Node) -> dict[str, Any]:
     if node.kind == TRAIN:
         entry["config"] = node.payload["config"]
     return entry
-
-
-def runs_of(experiment: Experiment) -> dict[str, Run]:
-    return experiment.run_by_key()

@@ -244,7 +244,6 @@ class SlurmExecutor(Executor):
         self._jobs[key] = job_id
 
     def poll(self) -> list[Outcome]:
-        from pipeline.store import Store
 
         done = []
         for key, job_id in list(self._jobs.items()):

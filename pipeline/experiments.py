@@ -1,6 +1,6 @@
 """Experiments: ``configs/experiment/<name>.yaml`` expanded into training runs and evaluations.
 
-An experiment file declares (every key below; see ``configs/experiment/README.md``):
+An experiment file declares (every key below; configs/README.md maps the config folders):
 
     description: what it reproduces
     outputs: [table4, fig6, ...]        # paper ids of the renderers it feeds (pipeline/renderers)
@@ -75,6 +75,7 @@ class Run:
     config: dict[str, Any]  # resolved and validated
     key: str
     labels: dict[str, Any]
+    cell_values: dict[str, Any] = dataclasses.field(default_factory=dict)  # the cell as the experiment wrote it
 
     @property
     def slot(self) -> str:
@@ -228,7 +229,7 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
                 config = {**cell_config, "seed": seed}
                 from_dict(config)
                 runs.append(Run(cell_id(cell), seed, [*overrides, f"seed={seed}"], config, run_key(config),
-                                labels(config, seed)))
+                                labels(config, seed), dict(cell)))
         except ConfigError as error:
             raise ExperimentError(f"experiment '{name}', cell {cell_id(cell)}: {error}") from None
     evaluations = []

@@ -46,28 +46,38 @@ def format_plan(rows: list[tuple[Node, str, str]]) -> str:
 
 @dataclass
 class Progress:
-    """One status line on stderr: stages done/total, env steps of running runs, ETA."""
+    """One status line on stderr: stages done/total, env steps of the running runs, and an ETA
+    from the rate at which training env steps (the bulk of the work) get done."""
 
-    total: int
+    nodes: dict[str, Node]
     stream: TextIO = sys.stderr
     start: float = field(default_factory=time.time)
     last: float = 0.0
+    first_steps: float | None = None
 
-    def show(self, done: int, running: list[Node], store: Store, force: bool = False) -> None:
+    def _steps(self, node: Node, store: Store, done: set[str]) -> tuple[int, int]:
+        total = node.payload["config"]["budget"]["steps"]
+        if node.key in done:
+            return total, total
+        lines = read_metrics(store.run_dir(node.key))
+        return (lines[-1]["env_step"] if lines else 0), total
+
+    def show(self, done: set[str], running: list[Node], store: Store, force: bool = False) -> None:
         now = time.time()
         if not force and now - self.last < 5:
             return
         self.last = now
-        steps = []
-        for node in running:
-            if node.kind == dag.TRAIN:
-                lines = read_metrics(store.run_dir(node.key))
-                total = node.payload["config"]["budget"]["steps"]
-                steps.append(f"{lines[-1]['env_step'] if lines else 0}/{total}")
+        trains = [n for n in self.nodes.values() if n.kind == dag.TRAIN]
+        progress = {n.key: self._steps(n, store, done) for n in trains}
+        finished, total = sum(p[0] for p in progress.values()), sum(p[1] for p in progress.values())
+        if self.first_steps is None:
+            self.first_steps = finished
         elapsed = now - self.start
-        eta = f", ETA {elapsed / done * (self.total - done) / 60:.1f} min" if done else ""
+        rate = (finished - self.first_steps) / elapsed if elapsed > 0 else 0
+        eta = f", ETA {(total - finished) / rate / 60:.1f} min" if rate > 0 and finished < total else ""
+        steps = [f"{progress[n.key][0]}/{progress[n.key][1]}" for n in running if n.kind == dag.TRAIN]
         running_text = f" | running {len(running)}" + (f" (env steps {', '.join(steps)})" if steps else "")
-        print(f"[pipeline] {done}/{self.total} stages done{running_text} | {elapsed / 60:.1f} min{eta}",
+        print(f"[pipeline] {len(done)}/{len(self.nodes)} stages done{running_text} | {elapsed / 60:.1f} min{eta}",
               file=self.stream, flush=True)
 
 
@@ -88,7 +98,7 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
         if state == "running" and isinstance(executor, SlurmExecutor) and status.get("slurm_job"):
             executor.adopt(node.key, status["slurm_job"])
             running[node.key] = node
-    progress = Progress(len(nodes))
+    progress = Progress(nodes)
     stop_scheduling = False
     try:
         while True:
@@ -127,7 +137,7 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
                 _finish(outcome, running, locks, done, failed)
                 if not outcome.ok and not keep_going:
                     stop_scheduling = True
-            progress.show(len(done), list(running.values()), store)
+            progress.show(done, list(running.values()), store)
             if not running and (stop_scheduling or not ready) and not waiting_elsewhere:
                 remaining = [k for k in nodes if k not in done and k not in failed]
                 if not remaining or stop_scheduling:
@@ -137,7 +147,7 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
         executor.shutdown()
         for lock in locks.values():
             lock.release()
-    progress.show(len(done), [], store, force=True)
+    progress.show(done, [], store, force=True)
     _write_manifest(experiment, store, rows, done)
     return {"failed": failed, "done": len(done), "total": len(nodes)}
 

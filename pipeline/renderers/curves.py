@@ -27,7 +27,9 @@ def save_figure(ctx: Context, paper_id: str, figure, provenance: dict[str, Any])
     paths = []
     for suffix in ("png", "pdf"):
         buffer = io.BytesIO()
-        figure.savefig(buffer, format=suffix, dpi=150, bbox_inches="tight")
+        # No creation date in the PDF: the same data renders to the same bytes.
+        metadata = {"CreationDate": None} if suffix == "pdf" else {}
+        figure.savefig(buffer, format=suffix, dpi=150, bbox_inches="tight", metadata=metadata)
         atomic_write_bytes(out / f"{paper_id}.{suffix}", buffer.getvalue())
         paths.append(out / f"{paper_id}.{suffix}")
     plt.close(figure)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -149,9 +148,18 @@ def transfer_table(ctx: Context, paper_id: str, column_keys: tuple[str, ...], gr
                     found = _reference(frame, policy, evaluation.name, dag.eval_env(runs[0].config, evaluation))
                     row.append(_fmt(*found) if found else "missing")
                 rows.append(row)
+    settings = []
+    for column in columns:
+        run = next(r for (c, _), runs in column_runs.items() if c == column for r in runs)
+        extra = {k: v for k, v in run.cell_values.items()
+                 if k not in ("method", "env") and k.split(".")[-1] not in (*column_keys, group_key)}
+        if extra:
+            label = _column_label(dict(zip(("method", *column_keys), column)), column_keys)
+            settings.append(f"{label}: {', '.join(f'{k}={v}' for k, v in extra.items())}")
     caption = (f"{title} Ours: mean ± std over seeds of each run's mean return over "
                f"{', '.join(f'{e.episodes} {e.name}' for e in experiment.evaluations)} episodes "
-               f"(references: mean ± std over episodes); [paper] = the paper's value. {_budget_caption(ctx)}.")
+               f"(references: mean ± std over episodes); [paper] = the paper's value. {_budget_caption(ctx)}"
+               + (f"; per column: {'; '.join(settings)}" if settings else "") + ".")
     return write_table(ctx, paper_id, header, rows, caption, provenance)
 
 
@@ -208,7 +216,3 @@ def text_ttest(ctx: Context) -> list[Path]:
         provenance[str(group)] = {"tia": tia.tolist(), "dreamer": dreamer.tolist()}
     return write_table(ctx, "text_ttest", [key, "t", "p (two-sided)", "dof", "seeds TIA/Dreamer", "paper"], rows,
                        "Welch's t-test of TIA against Dreamer on the final in-domain return.", provenance)
-
-
-def load_json(path: Path) -> Any:
-    return json.loads(path.read_text())
