@@ -49,13 +49,14 @@ class Executor:
 class DebugExecutor(Executor):
     name = "debug"
 
-    def __init__(self) -> None:
+    def __init__(self, threads: int = 0) -> None:
+        self.threads = threads  # torch threads of this process while a job runs (0: leave as is)
         self._done: list[Outcome] = []
 
     def submit(self, jobs: list[dict[str, Any]]) -> None:
         for job in jobs:
             try:
-                execute(job)
+                execute({**job, "threads": self.threads})
                 self._done.append(Outcome(job["key"], True))
             except Exception as error:
                 self._done.append(Outcome(job["key"], False, f"{type(error).__name__}: {error}"))

@@ -51,11 +51,11 @@ def execute(job: dict[str, Any], should_stop: Callable[[], bool] | None = None) 
             returns = evaluate(store.run_dir(payload["run"]), payload["env"], payload["episodes"], payload["seed"],
                                job.get("device", "cpu"))
         elif kind == REFERENCE:
-            from tia.config import ENV_CONFIGS, _build_tagged
+            from tia.config import env_from_dict
             from tia.evaluate import evaluate_policy
 
-            env = _build_tagged(payload["env"], ENV_CONFIGS, "env")
-            returns = evaluate_policy(payload["policy"], env, payload["episodes"], payload["seed"])
+            returns = evaluate_policy(payload["policy"], env_from_dict(payload["env"]), payload["episodes"],
+                                      payload["seed"])
         else:
             raise ValueError(f"unknown job kind '{kind}'")
         atomic_write_json(store.eval_path(key), {**payload, **_summary(returns), "kind": kind})

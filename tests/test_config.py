@@ -26,7 +26,7 @@ def test_identity_ignores_where_and_how_a_run_executes():
 
 @pytest.mark.parametrize("overrides, message", [
     (["method=foo"], "unknown method preset 'foo'; valid choices: dreamer, inverse, tia"),
-    (["budget=huge"], "unknown budget preset 'huge'; valid choices: paper, smoke"),
+    (["budget=huge"], "unknown budget preset 'huge'; valid choices: cpu, mini, paper, smoke"),
     (["env.colour=1"], "unknown config key 'env.colour'; valid keys under 'env': name, distractors"),
     (["agent.lr=1"], "unknown config key 'agent.lr'; valid keys under 'agent': model_lr"),
     (["method.lambda_radv=1"], "unknown config key 'method.lambda_radv'; valid keys under 'method': name"),

@@ -302,6 +302,14 @@ def check_dmc(env: "DMCConfig") -> None:
         raise ConfigError(f"'env.num_videos' is {env.num_videos} but {env.video_source} holds {len(files)} videos")
 
 
+def env_from_dict(values: dict[str, Any]) -> EnvConfig:
+    """A validated env config alone (e.g. an evaluation env), from its plain mapping."""
+    env = _build_tagged(values, ENV_CONFIGS, "env")
+    if isinstance(env, DMCConfig):
+        check_dmc(env)
+    return env
+
+
 def to_dict(config: Config) -> dict[str, Any]:
     """Plain mapping of a config (what ``config.yaml`` holds)."""
     return dataclasses.asdict(config)

@@ -3,15 +3,15 @@ import socket
 import numpy as np
 import pytest
 
-from tia.config import ConfigError, load
+from tia.config import ConfigError, compose, env_from_dict, load
 from tia.envs import make_env
 from tia.envs.backgrounds import BackgroundError, video_files
 from tia.envs.dmc import GREY_FLOOR_DOMAINS, TASKS, DMCEnv
 
 
 def dmc(task="cheetah_run", **kwargs):
-    config = load(["env=dmc", f"env.task={task}", *(f"env.{k}={v}" for k, v in kwargs.items())]).env
-    return make_env(config, seed=0)
+    values = compose(["env=dmc", f"env.task={task}", *(f"env.{k}={v}" for k, v in kwargs.items())])["env"]
+    return make_env(env_from_dict(values), seed=0)
 
 
 @pytest.mark.parametrize("task", list(TASKS))

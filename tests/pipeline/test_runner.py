@@ -120,7 +120,7 @@ def test_killed_pipeline_restarts_without_redoing_work_and_gives_the_same_table(
     configs("tiny", {**TINY_EXPERIMENT, "seeds": [0, 1]})
     experiment = experiments.load("tiny")
     clean = Store.at(tmp_path / "clean", tmp_path / "clean_figs")
-    runner.run(experiment, clean, DebugExecutor())
+    runner.run(experiment, clean, DebugExecutor(threads=1))  # the local workers' thread count
     from pipeline.cli import render
 
     render(experiment, clean)

@@ -72,14 +72,15 @@ def test_time_limit_forces_checkpoint_requeue_and_resume_with_the_same_result(co
     from pipeline.store import Store
 
     long_run = {**TINY_EXPERIMENT, "cells": TINY_EXPERIMENT["cells"][:1], "evaluations": [], "references": [],
-                # About 50 s of work: longer than the 30 s a 1-minute job gets before its pre-timeout signal.
-                "overrides": [*TINY_EXPERIMENT["overrides"], "budget.steps=5000", "budget.train_steps=50",
-                              "budget.batch_size=8", "budget.eval_every=2500", "budget.log_every=500",
+                # About 90 s of work: a 1-minute job is signalled 30 to 60 s after it starts (Slurm
+                # checks time limits every 30 s or so), so the first attempt cannot finish.
+                "overrides": [*TINY_EXPERIMENT["overrides"], "budget.steps=8000", "budget.train_steps=60",
+                              "budget.batch_size=8", "budget.eval_every=4000", "budget.log_every=1000",
                               "budget.checkpoint_every=1000"]}
     configs("long", long_run)
     experiment = experiments.load("long")
     clean = Store.at(tmp_path / "clean", tmp_path / "clean_figs")
-    runner.run(experiment, clean, DebugExecutor())
+    runner.run(experiment, clean, DebugExecutor(threads=1))  # the thread count of the Slurm jobs: same numbers
     executor = SlurmExecutor(SlurmSettings(timeout_min=1, cpus_per_task=1, mem_gb=2, signal_delay_s=30,
                                            max_num_timeout=8), store.root / "slurm")
     result = runner.run(experiment, store, executor)
