@@ -35,7 +35,7 @@ import yaml
 
 from tia import LEARNER_VERSION
 from tia.config import ConfigError, compose, config_dir, from_dict, identity
-from tia.envs.policies import SCRIPTED_POLICIES
+from tia.evaluate import SCRIPTED_POLICIES
 
 GROUPS = ("method", "env", "model")
 EXPERIMENT_KEYS = ("description", "outputs", "budget", "seeds", "overrides", "grid", "cells", "conditions", "exclude",
