@@ -60,6 +60,11 @@ class LoopState:
     metrics: list[dict[str, Any]] = field(default_factory=list)  # every metrics line so far
 
 
+def _after(threshold: int, step: int, every: int) -> int:
+    """The first threshold of the schedule threshold + k * every that lies beyond ``step``."""
+    return threshold + every * (1 + (step - threshold) // every)
+
+
 def select_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
@@ -161,8 +166,7 @@ class Trainer:
             updates = budget.train_steps if loop.pretrained else budget.pretrain
             self.train_phase(updates)
             loop.pretrained = True
-            while loop.next_train <= loop.env_steps:
-                loop.next_train += budget.train_every
+            loop.next_train = _after(loop.next_train, loop.env_steps, budget.train_every)
             self.progress.update(loop.env_steps, self)
 
     def train_phase(self, updates: int) -> None:
@@ -245,17 +249,16 @@ class Trainer:
             self.collect_episode()
             if loop.env_steps >= loop.next_eval and loop.pretrained:
                 self.evaluate()
-                loop.next_eval += budget.eval_every * (1 + (loop.env_steps - loop.next_eval) // budget.eval_every)
+                loop.next_eval = _after(loop.next_eval, loop.env_steps, budget.eval_every)
             if loop.env_steps >= loop.next_log:
                 self.log()
-                loop.next_log += budget.log_every * (1 + (loop.env_steps - loop.next_log) // budget.log_every)
+                loop.next_log = _after(loop.next_log, loop.env_steps, budget.log_every)
             if loop.env_steps >= loop.next_media and loop.env_steps < budget.steps:
                 self.dump_media()
-                loop.next_media += budget.media_every * (1 + (loop.env_steps - loop.next_media) // budget.media_every)
+                loop.next_media = _after(loop.next_media, loop.env_steps, budget.media_every)
             if loop.env_steps >= loop.next_checkpoint:
                 self.checkpoint()
-                loop.next_checkpoint += budget.checkpoint_every * (
-                    1 + (loop.env_steps - loop.next_checkpoint) // budget.checkpoint_every)
+                loop.next_checkpoint = _after(loop.next_checkpoint, loop.env_steps, budget.checkpoint_every)
         self.finish()
         return True
 
