@@ -127,14 +127,14 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
                     continue
                 locks[node.key] = lock
                 running[node.key] = node
-                store.write_status(node.key, state="queued", error=None) if node.kind != dag.TRAIN else None
+                store.write_status(node.key, state="queued", error=None, slurm_job=None)
                 batch.append({"key": node.key, "kind": node.kind, "payload": node.payload,
                               "results": str(store.root.resolve()), "figures": str(store.figures.resolve()),
                               "device": device})
             if batch:
                 executor.submit(batch)
             for outcome in executor.poll():
-                _finish(outcome, running, locks, done, failed)
+                _finish(outcome, store, running, locks, done, failed)
                 if not outcome.ok and not keep_going:
                     stop_scheduling = True
             progress.show(done, list(running.values()), store)
@@ -152,7 +152,7 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
     return {"failed": failed, "done": len(done), "total": len(nodes)}
 
 
-def _finish(outcome: Outcome, running: dict[str, Node], locks: dict[str, Lock], done: set[str],
+def _finish(outcome: Outcome, store: Store, running: dict[str, Node], locks: dict[str, Lock], done: set[str],
             failed: dict[str, str]) -> None:
     running.pop(outcome.key, None)
     lock = locks.pop(outcome.key, None)
@@ -162,6 +162,8 @@ def _finish(outcome: Outcome, running: dict[str, Node], locks: dict[str, Lock], 
         done.add(outcome.key)
     else:
         failed[outcome.key] = outcome.message
+        if store.read_status(outcome.key).get("state") != "failed":  # e.g. a Slurm job that vanished
+            store.write_status(outcome.key, state="failed", error=outcome.message)
         print(f"[pipeline] stage {outcome.key} failed: {outcome.message}", file=sys.stderr, flush=True)
 
 
