@@ -176,8 +176,22 @@ def parser() -> argparse.ArgumentParser:
     return top
 
 
+def parse(argv: list[str] | None) -> argparse.Namespace:
+    """The command line, with flags and positionals in any order (``run <experiment> --dry-run
+    seeds=[0]`` as well as ``run <experiment> seeds=[0] --dry-run``)."""
+    top = parser()
+    args, rest = top.parse_known_args(argv)
+    stray = [arg for arg in rest if arg.startswith("-")]
+    if stray or (rest and args.command == "list"):
+        top.error(f"unrecognized arguments: {' '.join(stray or rest)}")
+    positionals = "experiments" if args.command == "figures" else "overrides"
+    if rest:
+        setattr(args, positionals, [*getattr(args, positionals), *rest])
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    args = parse(argv)
     commands = {"list": cmd_list, "run": cmd_run, "status": cmd_status, "figures": cmd_figures}
     try:
         return commands[args.command](args)

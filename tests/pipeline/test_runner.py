@@ -34,6 +34,26 @@ def test_dry_run_prints_the_dag_and_touches_nothing(configs, store, tmp_path, ca
     assert tree(tmp_path) == before
 
 
+@pytest.mark.parametrize("name", experiments.available())
+def test_every_configured_experiment_dry_runs_on_a_fresh_machine(name, store, tmp_path, capsys):
+    before = tree(tmp_path)
+    assert main(["run", name, "--dry-run", "--results", str(store.root), "--figures", str(store.figures)]) == 0
+    out = capsys.readouterr().out
+    runs = len(experiments.load(name).runs)
+    assert out.count("[ to run] train ") == runs > 0
+    assert tree(tmp_path) == before
+
+
+def test_overrides_and_flags_mix_in_any_order(configs, store, capsys):
+    configs("tiny", TINY_EXPERIMENT)
+    folders = ["--results", str(store.root), "--figures", str(store.figures)]
+    assert main(["run", "tiny", "--dry-run", "seeds=[5]", *folders]) == 0
+    assert "train env.distractors=0,method=dreamer seed=5" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as error:
+        main(["run", "tiny", "--dry-run", "--dryrun", *folders])
+    assert error.value.code == 2 and "unrecognized arguments: --dryrun" in capsys.readouterr().err
+
+
 def test_run_then_rerun_does_nothing_twice_and_explains_changes(configs, store, capsys):
     configs("tiny", TINY_EXPERIMENT)
     experiment = experiments.load("tiny")
