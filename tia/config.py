@@ -48,7 +48,7 @@ class DMCConfig:
     time_limit: int  # env steps per episode (1000)
     action_repeat: int  # env steps per agent decision (2)
     background: Literal["none", "noise", "video"]  # what replaces the background pixels
-    video_source: str  # folder or glob of videos, or embedded:train / embedded:transfer (offline, not Kinetics)
+    video_source: str  # folder or glob of videos, or embedded:train / embedded:transfer[_crops] (offline, not Kinetics)
     num_videos: int  # how many videos of the source to use (0: all); chosen with the run seed
     video_mode: Literal["buffer", "episode"]  # buffer: the original's looping frame buffer; episode: per-episode draw
     video_frames: int  # buffer length in frames (the original: 1000)
@@ -277,7 +277,7 @@ def _check_consistency(config: Config) -> None:
 
 def check_dmc(env: "DMCConfig") -> None:
     """Fail early on a DMC env that cannot be built: unknown task, missing or empty video folder."""
-    from tia.envs.backgrounds import EMBEDDED_CLASSES, EMBEDDED_PREFIX, BackgroundError, video_files
+    from tia.envs.backgrounds import EMBEDDED_PREFIX, BackgroundError, embedded_classes, embedded_labels, video_files
     from tia.envs.dmc import TASKS
 
     if env.task not in TASKS:
@@ -286,13 +286,14 @@ def check_dmc(env: "DMCConfig") -> None:
         return
     if env.video_source.startswith(EMBEDDED_PREFIX):
         name = env.video_source[len(EMBEDDED_PREFIX):]
-        if name not in EMBEDDED_CLASSES:
+        if name not in embedded_classes():
             raise ConfigError(f"unknown embedded video class '{name}' for 'env.video_source'; valid choices: "
-                              + ", ".join(EMBEDDED_PREFIX + c for c in EMBEDDED_CLASSES))
-        available = sum(len(v) for v in EMBEDDED_CLASSES[name].values())
+                              + ", ".join(EMBEDDED_PREFIX + c for c in embedded_classes()))
+        available = len(embedded_labels(name))
         if env.num_videos > available:
             raise ConfigError(f"'env.num_videos' is {env.num_videos} but {env.video_source} holds {available} "
-                              "videos; point env.video_source at a folder of videos (e.g. a Kinetics class)")
+                              "videos; point env.video_source at a folder of videos (e.g. a Kinetics class) "
+                              f"or use {EMBEDDED_PREFIX}{name.removesuffix('_crops')}_crops")
         return
     try:
         files = video_files(env.video_source)

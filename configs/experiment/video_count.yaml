@@ -1,14 +1,19 @@
 description: >-
   The paper's Figs. 9a and 9b: Cheetah Run with 16, 64 and 737 background videos (TIA and Dreamer).
-  Needs a folder of at least 737 videos: env.video_source=<Kinetics driving_car folder> on the
-  command line (the embedded offline set holds 8).
+  Offline it draws them from embedded:train_crops (1,024 clips cut from the 8 embedded sources: more
+  clips, not more independent footage); for the paper's setting give a folder of at least 737
+  Kinetics driving_car videos: env.video_source=<folder> on the command line.
 outputs: [fig9a, fig9b]
 budget: paper
 seeds: [0, 1, 2, 3, 4]
+overrides:
+  - env.video_source=embedded:train_crops
 grid:
   env: [dmc]
   env.task: [cheetah_run]
   env.background: [video]
+  # One video and start frame drawn per episode: the original's 1000-frame buffer would hold only
+  # 3-4 clips whatever the count (reference section 4.5).
   env.video_mode: [episode]
   method: [dreamer, tia]
   env.num_videos: [16, 64, 737]

@@ -5,7 +5,7 @@ import pytest
 
 from tia.config import ConfigError, compose, env_from_dict, load
 from tia.envs import make_env
-from tia.envs.backgrounds import BackgroundError, video_files
+from tia.envs.backgrounds import CROP_CLIPS, CROP_FRAMES, BackgroundError, embedded_labels, load_videos, video_files
 from tia.envs.dmc import GREY_FLOOR_DOMAINS, TASKS, DMCEnv
 
 
@@ -126,6 +126,27 @@ def test_train_and_transfer_classes_share_no_content():
     transfer = dmc(background="video", video_source="embedded:transfer").unwrapped.provenance()["background"]
     assert not set(train["videos"]) & set(transfer["videos"])
     assert train["frames_sha256"] != transfer["frames_sha256"]
+
+
+def test_crops_classes_hold_enough_distinct_clips_for_the_video_count_experiment():
+    labels = embedded_labels("train_crops")
+    assert len(labels) == CROP_CLIPS >= 737 and len(set(labels)) == CROP_CLIPS
+    sources = set(embedded_labels("train"))
+    assert {label.partition("#crop")[0] for label in labels} == sources  # every source is used
+    assert not {label.partition("#crop")[0] for label in embedded_labels("transfer_crops")} & sources
+    clips = load_videos("embedded:train_crops", 64, 24, np.random.default_rng(0))
+    assert all(frames.shape == (CROP_FRAMES, 64, 64) for _, frames in clips)
+    assert len({frames.tobytes() for _, frames in clips}) == 24
+    assert all((frames[0] != frames[-1]).mean() > 0.2 for _, frames in clips)  # they move
+    # The clips are data: the run seed chooses which, never what they show.
+    again = dict(load_videos("embedded:train_crops", 64, 24, np.random.default_rng(5)))
+    assert all(np.array_equal(frames, again[label]) for label, frames in clips if label in again)
+    env = load(["env=dmc", "env.background=video", "env.video_source=embedded:train_crops", "env.num_videos=737"]).env
+    assert env.num_videos == 737
+    with pytest.raises(ConfigError, match="'env.num_videos' is 9 but embedded:train holds 8 videos; .* embedded:train_crops"):
+        load(["env=dmc", "env.background=video", "env.num_videos=9"])
+    with pytest.raises(ConfigError, match="valid choices: embedded:train, embedded:transfer, embedded:train_crops"):
+        load(["env=dmc", "env.background=video", "env.video_source=embedded:kinetics"])
 
 
 def test_unknown_task_lists_the_valid_ones():
