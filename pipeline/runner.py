@@ -47,7 +47,8 @@ def format_plan(rows: list[tuple[Node, str, str]]) -> str:
 @dataclass
 class Progress:
     """One status line on stderr: stages done/total, env steps of the running runs, and an ETA
-    from the rate at which training env steps (the bulk of the work) get done."""
+    from the rate at which env steps get done: those of training, and those of evaluation
+    episodes (counted when their stage finishes)."""
 
     nodes: dict[str, Node]
     stream: TextIO = sys.stderr
@@ -56,6 +57,10 @@ class Progress:
     first_steps: float | None = None
 
     def _steps(self, node: Node, store: Store, done: set[str]) -> tuple[int, int]:
+        """(env steps done, env steps in all) of a stage."""
+        if node.kind != dag.TRAIN:
+            total = node.payload["episodes"] * node.payload["env"]["time_limit"]
+            return (total if node.key in done else 0), total
         total = node.payload["config"]["budget"]["steps"]
         if node.key in done:
             return total, total
@@ -67,8 +72,7 @@ class Progress:
         if not force and now - self.last < 5:
             return
         self.last = now
-        trains = [n for n in self.nodes.values() if n.kind == dag.TRAIN]
-        progress = {n.key: self._steps(n, store, done) for n in trains}
+        progress = {key: self._steps(node, store, done) for key, node in self.nodes.items()}
         finished, total = sum(p[0] for p in progress.values()), sum(p[1] for p in progress.values())
         if self.first_steps is None:
             self.first_steps = finished

@@ -44,6 +44,26 @@ def test_every_configured_experiment_dry_runs_on_a_fresh_machine(name, store, tm
     assert tree(tmp_path) == before
 
 
+def test_progress_counts_training_and_evaluation_steps_and_gives_an_eta(store):
+    import io
+
+    from pipeline.dag import EVAL, TRAIN, Node
+    from tia.rundir import write_metrics
+
+    train = Node("t", TRAIN, "train", [], {"config": {"budget": {"steps": 1000}}}, "train|a")
+    evaluation = Node("e", EVAL, "evaluate", ["t"], {"episodes": 4, "env": {"time_limit": 250}}, "eval|a")
+    stream = io.StringIO()
+    progress = runner.Progress({"t": train, "e": evaluation}, stream, start=time.time() - 60)
+    progress.show(set(), [train], store, force=True)
+    assert "0/2 stages done | running 1 (env steps 0/1000) | 1.0 min" in stream.getvalue()
+    assert "ETA" not in stream.getvalue()  # no rate yet
+    store.run_dir("t").mkdir(parents=True)
+    write_metrics(store.run_dir("t"), [{"env_step": 500}])
+    progress.show(set(), [train], store, force=True)
+    # 500 of 2,000 env steps (1,000 training, 4 x 250 evaluation) in a minute: 3 minutes to go.
+    assert "(env steps 500/1000) | 1.0 min, ETA 3.0 min" in stream.getvalue().splitlines()[-1]
+
+
 def test_overrides_and_flags_mix_in_any_order(configs, store, capsys):
     configs("tiny", TINY_EXPERIMENT)
     folders = ["--results", str(store.root), "--figures", str(store.figures)]
