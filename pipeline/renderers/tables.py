@@ -200,19 +200,26 @@ def _final_returns(frame: pd.DataFrame) -> pd.DataFrame:
           lambda ctx: _final_returns(ctx.frame)["method"].isin(["tia"]).any()
           and _final_returns(ctx.frame)["method"].isin(["dreamer"]).any())
 def text_ttest(ctx: Context) -> list[Path]:
+    """TIA against Dreamer trained in the same condition (task or distractor count, and background):
+    a Dreamer without background is never pooled with one trained on video."""
     finals = _final_returns(ctx.frame)
     finals = finals[finals["eval"] == ctx.experiment.evaluations[0].name]
     key = "task" if finals["task"].notna().any() else "distractors"
     paper = {c["task"]: c for c in (ctx.reference("text_ttest") or {}).get("cells", [])}
     rows, provenance = [], {}
-    for group, part in finals.groupby(key, sort=False):
+    for (group, background), part in finals.groupby([key, "background"], sort=False, dropna=False):
         tia, dreamer = part[part["method"] == "tia"]["value"], part[part["method"] == "dreamer"]["value"]
-        if len(tia) < 2 or len(dreamer) < 2:
+        if tia.empty or dreamer.empty:
             continue
-        t, p, dof = welch_t_test(tia.tolist(), dreamer.tolist())
-        ref = paper.get(group)
-        rows.append([str(group), f"{t:.2f}", f"{p:.3f}", f"{dof:.1f}", f"{len(tia)}/{len(dreamer)}",
-                     f"t={ref['t']}, p={ref['p']}" if ref else "-"])
-        provenance[str(group)] = {"tia": tia.tolist(), "dreamer": dreamer.tolist()}
-    return write_table(ctx, "text_ttest", [key, "t", "p (two-sided)", "dof", "seeds TIA/Dreamer", "paper"], rows,
+        if len(tia) >= 2 and len(dreamer) >= 2:
+            t, p, dof = welch_t_test(tia.tolist(), dreamer.tolist())
+            stat = [f"{t:.2f}", f"{p:.3f}", f"{dof:.1f}"]
+        else:
+            stat = ["-"] * 3  # fewer than 2 seeds on a side: the row says so, no statistic
+        ref = paper.get(group) if background == "video" else None  # the paper tested on video backgrounds
+        condition = [str(group)] + ([str(background)] if key == "task" else [])
+        rows.append([*condition, *stat, f"{len(tia)}/{len(dreamer)}", f"t={ref['t']}, p={ref['p']}" if ref else "-"])
+        provenance[", ".join(condition)] = {"tia": tia.tolist(), "dreamer": dreamer.tolist()}
+    header = [key] + (["background"] if key == "task" else [])
+    return write_table(ctx, "text_ttest", [*header, "t", "p (two-sided)", "dof", "seeds TIA/Dreamer", "paper"], rows,
                        "Welch's t-test of TIA against Dreamer on the final in-domain return.", provenance)
