@@ -1,7 +1,7 @@
 """The tidy long table of an experiment: one row per (run or policy, source, step, metric).
 
-Columns: experiment, cell, method, env, task, background, distractors, lambda_radv, lambda_os,
-width, seed, run, source (train | eval | reference), eval (evaluation name), step (env steps),
+Columns: experiment, cell, method, env, task, background, num_videos, distractors, lambda_radv,
+lambda_os, width, seed, run, source (train | eval | reference), eval (evaluation name), step (env steps),
 metric, value. Training curves come from each run's metrics.jsonl and final returns from the
 evaluation stages, both labelled by the run's *training* condition (``eval`` names the env it was
 evaluated on); reference policies (random, servo) appear with their policy as the method and the
@@ -26,13 +26,13 @@ from pipeline.experiments import Experiment
 from pipeline.stats import iqm_confidence_interval, mean_std
 from pipeline.store import Store
 
-COLUMNS = ["experiment", "cell", "method", "env", "task", "background", "distractors", "lambda_radv", "lambda_os",
-           "width", "seed", "run", "source", "eval", "step", "metric", "value"]
+COLUMNS = ["experiment", "cell", "method", "env", "task", "background", "num_videos", "distractors", "lambda_radv",
+           "lambda_os", "width", "seed", "run", "source", "eval", "step", "metric", "value"]
 
 
 def _env_labels(env: dict[str, Any]) -> dict[str, Any]:
     return {"env": env["name"], "task": env.get("task"), "background": env.get("background"),
-            "distractors": env.get("distractors")}
+            "num_videos": env.get("num_videos"), "distractors": env.get("distractors")}
 
 
 def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[str, Any]]:
@@ -114,4 +114,4 @@ def read(experiment: Experiment, store: Store) -> pd.DataFrame:
     path = store.experiment_dir(experiment.name) / "long.csv"
     if not path.exists() or path.stat().st_size == 0:
         return read_empty()
-    return pd.read_csv(path)
+    return pd.read_csv(path).reindex(columns=COLUMNS)  # a table written before a column was added lacks it

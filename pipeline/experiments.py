@@ -45,7 +45,8 @@ EXPERIMENT_OVERRIDES = ("budget", "seeds", "evaluation_seed")
 SLURM_KEYS = ("timeout_min", "cpus_per_task", "mem_gb", "gpus_per_node", "partition", "signal_delay_s",
               "max_num_timeout")
 LABEL_KEYS = {"method": ("method", "name"), "env": ("env", "name"), "task": ("env", "task"),
-              "background": ("env", "background"), "distractors": ("env", "distractors"),
+              "background": ("env", "background"), "num_videos": ("env", "num_videos"),
+              "distractors": ("env", "distractors"),
               "lambda_radv": ("method", "lambda_radv"), "lambda_os": ("method", "lambda_os"),
               "width": ("model", "width")}
 

@@ -49,24 +49,45 @@ def _panel_title(key: str, value: Any, rows: pd.DataFrame) -> str:
     return f"{str(value).replace('_', ' ').title()} ({backgrounds})"
 
 
+#: Training-condition columns that may tell two curves of one method apart, and how a legend says them.
+CONDITIONS = {"background": "{}", "num_videos": "{:.0f} videos", "distractors": "{:.0f} distractors",
+              "lambda_radv": "λRadv {:g}", "lambda_os": "λOs {:g}", "width": "width {:g}"}
+
+
+def _line_keys(rows: pd.DataFrame) -> list[str]:
+    """method, plus every condition column that varies within one method's rows: two conditions of
+    one method (Dreamer with and without background) are two curves, never one pooled curve."""
+    varying = [c for c in CONDITIONS if (rows.groupby("method")[c].nunique(dropna=False) > 1).any()]
+    return ["method", *varying]
+
+
+def _line_label(keys: list[str], values: tuple) -> str:
+    method, *conditions = values
+    extra = [CONDITIONS[k].format(v) for k, v in zip(keys[1:], conditions) if not pd.isna(v)]
+    return METHOD_NAMES.get(method, method) + (f" ({', '.join(extra)})" if extra else "")
+
+
 def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, title: str,
-                 by: str = "method") -> list[Path]:
-    frame = ctx.frame[(ctx.frame["source"] == "train") & (ctx.frame["metric"] == metric)]
+                 select: dict[str, Any] | None = None) -> list[Path]:
+    """One panel per task (or distractor count), one curve per training condition; ``select`` keeps
+    the rows whose columns have the given values (Fig. 10: Dreamer only)."""
+    frame = _select(ctx.frame[(ctx.frame["source"] == "train") & (ctx.frame["metric"] == metric)], select)
     key = _panel_key(frame)
     panels = list(dict.fromkeys(frame[key].dropna()))
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.2), squeeze=False)
-    provenance: dict[str, Any] = {"metric": metric, "panels": {}}
+    provenance: dict[str, Any] = {"metric": metric, "select": select or {}, "panels": {}}
     for ax, panel in zip(axes[0], panels):
         rows = frame[frame[key] == panel]
         provenance["panels"][str(panel)] = {}
-        for line, part in rows.groupby(by, sort=False):
+        keys = _line_keys(rows)
+        for values, part in rows.groupby(keys, sort=False, dropna=False):
             stats = part.groupby("step")["value"].agg(["mean", "std", "count"]).reset_index()
-            colour = COLOURS.get(line) if by == "method" else None
-            label = METHOD_NAMES.get(line, line) if by == "method" else str(line)
+            colour = COLOURS.get(values[0]) if len(keys) == 1 else None
+            label = _line_label(keys, values)
             ax.plot(stats["step"], stats["mean"], label=f"{label} (n={part['run'].nunique()})", color=colour)
             ax.fill_between(stats["step"], stats["mean"] - stats["std"].fillna(0),
                             stats["mean"] + stats["std"].fillna(0), alpha=0.2, color=colour)
-            provenance["panels"][str(panel)][str(line)] = sorted(part["run"].dropna().unique().tolist())
+            provenance["panels"][str(panel)][label] = sorted(part["run"].dropna().unique().tolist())
         ax.set_title(_panel_title(key, panel, rows))
         ax.set_xlabel("env steps")
         ax.set_ylabel(ylabel)
@@ -76,24 +97,36 @@ def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, title: s
     return save_figure(ctx, paper_id, fig, provenance)
 
 
-def _has_train(metric: str, method: str | None = None):
+def _select(frame: pd.DataFrame, select: dict[str, Any] | None) -> pd.DataFrame:
+    for column, value in (select or {}).items():
+        frame = frame[frame[column] == value]
+    return frame
+
+
+def _has_train(metric: str, select: dict[str, Any] | None = None):
     def check(ctx: Context) -> bool:
-        rows = ctx.frame[(ctx.frame["source"] == "train") & (ctx.frame["metric"] == metric)]
-        return not rows.empty and (method is None or (rows["method"] == method).any())
+        return not _select(ctx.frame[(ctx.frame["source"] == "train") & (ctx.frame["metric"] == metric)], select).empty
     return check
 
 
 LEARNING = "evaluation return (mean ± std over seeds)"
-for _id, _title in (("fig6", "Learning curves (ManyWorld; DMC with natural video)"),
-                    ("fig9a", "Cheetah Run with 16 background videos"),
-                    ("fig10", "Dreamer with and without video background on the DMC domains"),
-                    ("fig11", "TIA against Dreamer on the DMC domains")):
-    register(_id, _title, "figure", "eval/return curves in the runs' metrics.jsonl", _has_train("eval/return"))(
-        lambda ctx, _id=_id, _title=_title: curve_figure(ctx, _id, "eval/return", LEARNING, _title))
+def _learning_curves(paper_id: str, title: str, select: dict[str, Any] | None = None) -> None:
+    needs = "eval/return curves in the runs' metrics.jsonl"
+    if select:
+        needs += f" ({', '.join(f'{k}={v}' for k, v in select.items())})"
+    register(paper_id, title, "figure", needs, _has_train("eval/return", select))(
+        lambda ctx: curve_figure(ctx, paper_id, "eval/return", LEARNING, title, select))
+
+
+_learning_curves("fig6", "Learning curves (ManyWorld; DMC with natural video)")
+_learning_curves("fig9a", "Cheetah Run with 16 background videos", {"num_videos": 16})
+_learning_curves("fig10", "Dreamer with and without video background on the DMC domains", {"method": "dreamer"})
+_learning_curves("fig11", "TIA against Dreamer on the DMC domains (natural video)", {"background": "video"})
 
 
 @register("fig8", "Reward dissociation: reward NLL of the task head, the adversary and a mean predictor", "figure",
-          "TIA runs' reward_loss / adversary_reward_loss / mean_predictor_loss", _has_train("adversary_reward_loss", "tia"))
+          "TIA runs' reward_loss / adversary_reward_loss / mean_predictor_loss",
+          _has_train("adversary_reward_loss", {"method": "tia"}))
 def fig8(ctx: Context) -> list[Path]:
     frame = ctx.frame[(ctx.frame["source"] == "train") & (ctx.frame["method"] == "tia")]
     metrics = {"reward_loss": "task model", "adversary_reward_loss": "distractor model (adversary)",
@@ -169,16 +202,16 @@ def fig7(ctx: Context) -> list[Path]:
 
 
 @register("fig9b", "Final returns against the number of background videos (box plot)", "figure",
-          "final evaluations of runs with several env.num_videos values", _has_finals("cell"))
+          "final evaluations of runs with several env.num_videos values", _has_finals("num_videos"))
 def fig9b(ctx: Context) -> list[Path]:
-    finals = _finals(ctx)
+    finals = _finals(ctx).sort_values(["method", "num_videos"], kind="stable")
     fig, ax = plt.subplots(figsize=(5, 3.2))
     labels, data = [], []
-    for cell, rows in finals.groupby("cell", sort=False):
-        labels.append(cell.replace(",", "\n"))
+    for (method, videos), rows in finals.groupby(["method", "num_videos"], sort=False):
+        labels.append(f"{METHOD_NAMES.get(method, method)}\n{videos:.0f} videos")
         data.append(rows["value"].tolist())
     ax.boxplot(data)
-    ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=6)
+    ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
     ax.set_ylabel("final return")
     fig.tight_layout()
     return save_figure(ctx, "fig9b", fig, {"cells": dict(zip(labels, data))})

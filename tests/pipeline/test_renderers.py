@@ -4,8 +4,7 @@ import pandas as pd
 
 from pipeline.aggregate import COLUMNS
 from pipeline.experiments import Evaluation, Experiment
-from pipeline.renderers import Context
-from pipeline.renderers.tables import text_ttest
+from pipeline.renderers import RENDERERS, Context
 from pipeline.stats import welch_t_test
 
 
@@ -19,16 +18,56 @@ def final_returns(cells: dict[tuple[str, str], list[float]]) -> pd.DataFrame:
 def test_t_test_compares_tia_with_dreamer_trained_on_the_same_background(store):
     tia, dreamer_video, dreamer_clean = [600.0, 610.0, 590.0], [300.0, 320.0, 310.0], [900.0, 910.0, 905.0]
     frame = final_returns({("tia", "video"): tia, ("dreamer", "video"): dreamer_video,
-                           ("dreamer", "none"): dreamer_clean, ("tia", "noise"): [500.0], ("dreamer", "noise"): [400.0]})
-    experiment = Experiment("t", "", ["text_ttest"], "paper", [0, 1, 2], [], [Evaluation("in_domain", 10, {})], [],
-                            0, {})
-    text_ttest(Context(experiment, frame, store, {}))
-    table = json.loads((store.figure_dir("t") / "text_ttest.json").read_text())
+                           ("dreamer", "none"): dreamer_clean,
+                           ("tia", "noise"): [500.0], ("dreamer", "noise"): [400.0]})
+    table = render(store, "text_ttest", frame)
     assert table["header"][:2] == ["task", "background"]
     assert len(table["rows"]) == 2  # no TIA without background: nothing to test there
-    row, noise = table["rows"]
-    assert noise == ["cheetah_run", "noise", "-", "-", "-", "1/1", "-"]  # too few seeds for a statistic
+    video, noise = table["rows"]
     t, p, _ = welch_t_test(tia, dreamer_video)
-    assert row[:4] == ["cheetah_run", "video", f"{t:.2f}", f"{p:.3f}"]
-    assert row[-2:] == ["3/3", "t=2.21, p=0.061"]  # the paper's value, for video backgrounds
+    assert video[:4] == ["cheetah_run", "video", f"{t:.2f}", f"{p:.3f}"]
+    assert video[-2:] == ["3/3", "t=2.21, p=0.061"]  # the paper's value, for video backgrounds
+    assert noise == ["cheetah_run", "noise", "-", "-", "-", "1/1", "-"]  # too few seeds for a statistic
     assert table["cells"]["cheetah_run, video"] == {"tia": tia, "dreamer": dreamer_video}
+
+
+def curves(cells: dict[tuple[str, str, int], list[float]]) -> pd.DataFrame:
+    """eval/return at two steps for each (method, background, num_videos) cell, one run per value."""
+    rows = [{"method": method, "env": "dmc", "task": "cheetah_run", "background": background, "num_videos": videos,
+             "seed": 0, "run": f"{method}-{background}-{videos}-{i}", "source": "train", "metric": "eval/return",
+             "step": step, "value": value + step / 1000}
+            for (method, background, videos), values in cells.items() for i, value in enumerate(values)
+            for step in (1000, 2000)]
+    return pd.DataFrame(rows).reindex(columns=COLUMNS)
+
+
+def render(store, paper_id: str, frame: pd.DataFrame) -> dict:
+    """Render one output from a long table; its JSON sidecar."""
+    experiment = Experiment("c", "", [paper_id], "paper", [0], [], [Evaluation("in_domain", 10, {})], [], 0, {})
+    context = Context(experiment, frame, store, {})
+    assert RENDERERS[paper_id].has_data(context)
+    RENDERERS[paper_id].render(context)
+    return json.loads((store.figure_dir("c") / f"{paper_id}.json").read_text())
+
+
+def lines(store, paper_id: str, frame: pd.DataFrame) -> dict[str, list[str]]:
+    return render(store, paper_id, frame)["panels"]["cheetah_run"]
+
+
+def test_curves_never_pool_two_conditions_of_one_method(store):
+    frame = curves({("dreamer", "none", 0): [900.0, 910.0], ("dreamer", "video", 0): [300.0, 310.0],
+                    ("tia", "video", 0): [600.0, 610.0]})
+    assert lines(store, "fig6", frame) == {"Dreamer (none)": ["dreamer-none-0-0", "dreamer-none-0-1"],
+                                           "Dreamer (video)": ["dreamer-video-0-0", "dreamer-video-0-1"],
+                                           "TIA (video)": ["tia-video-0-0", "tia-video-0-1"]}
+    assert set(lines(store, "fig10", frame)) == {"Dreamer (none)", "Dreamer (video)"}  # Dreamer only
+    assert set(lines(store, "fig11", frame)) == {"TIA", "Dreamer"}  # video backgrounds only
+
+
+def test_video_count_figures_split_by_count(store):
+    frame = curves({(m, "video", n): [float(n)] for m in ("dreamer", "tia") for n in (16, 64, 737)})
+    assert lines(store, "fig9a", frame) == {"Dreamer": ["dreamer-video-16-0"], "TIA": ["tia-video-16-0"]}
+    finals = frame[frame["step"] == 2000].assign(source="eval", eval="in_domain", metric="return")
+    boxes = render(store, "fig9b", finals)["cells"]  # one box per method and count
+    assert list(boxes) == [f"{m}\n{n} videos" for m in ("Dreamer", "TIA") for n in (16, 64, 737)]
+    assert boxes["TIA\n737 videos"] == [739.0]
