@@ -37,6 +37,17 @@ def save_figure(ctx: Context, paper_id: str, figure, provenance: dict[str, Any])
     return paths + [out / f"{paper_id}.json"]
 
 
+def panel_grid(panels: int, columns: int = 5) -> tuple[Any, list[Any]]:
+    """A figure with one axes per panel, at most ``columns`` to a row (Fig. 10 has ten tasks)."""
+    width = min(panels, columns)
+    rows = -(-panels // width)
+    fig, axes = plt.subplots(rows, width, figsize=(4.2 * width, 3.2 * rows), squeeze=False)
+    flat = list(axes.flat)
+    for ax in flat[panels:]:
+        ax.set_visible(False)
+    return fig, flat[:panels]
+
+
 def _panel_key(frame: pd.DataFrame) -> str:
     """What distinguishes the panels of a curve figure: the DMC task, else the distractor count."""
     return "task" if frame["task"].notna().any() else "distractors"
@@ -74,9 +85,9 @@ def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, title: s
     frame = _select(ctx.frame[(ctx.frame["source"] == "train") & (ctx.frame["metric"] == metric)], select)
     key = _panel_key(frame)
     panels = list(dict.fromkeys(frame[key].dropna()))
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.2), squeeze=False)
+    fig, axes = panel_grid(len(panels))
     provenance: dict[str, Any] = {"metric": metric, "select": select or {}, "panels": {}}
-    for ax, panel in zip(axes[0], panels):
+    for ax, panel in zip(axes, panels):
         rows = frame[frame[key] == panel]
         provenance["panels"][str(panel)] = {}
         keys = _line_keys(rows)
@@ -135,9 +146,9 @@ def fig8(ctx: Context) -> list[Path]:
     frame["metric"] = frame["metric"].map(metrics)
     key = _panel_key(frame)
     panels = list(dict.fromkeys(frame[key].dropna()))
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.2), squeeze=False)
+    fig, axes = panel_grid(len(panels))
     provenance: dict[str, Any] = {"panels": {}}
-    for ax, panel in zip(axes[0], panels):
+    for ax, panel in zip(axes, panels):
         rows = frame[frame[key] == panel]
         for name, part in rows.groupby("metric", sort=False):
             stats = part.groupby("step")["value"].agg(["mean", "std"]).reset_index()
