@@ -1,14 +1,15 @@
 """The tidy long table of an experiment: one row per (run or policy, source, step, metric).
 
 Columns: experiment, cell, method, env, task, background, num_videos, distractors, lambda_radv,
-lambda_os, width, seed, run, source (train | eval | reference), eval (evaluation name), step (env steps),
-metric, value. Training curves come from each run's metrics.jsonl and final returns from the
-evaluation stages, both labelled by the run's *training* condition (``eval`` names the env it was
-evaluated on); reference policies (random, servo) appear with their policy as the method and the
-labels of the env they were evaluated on. ``summary.csv`` condenses the final returns per cell
-(mean +/- std, interquartile mean with a bootstrap interval); ``sources.json`` maps every run and
-evaluation key to its files, config hash and code version.
-Only finished stages contribute; what is missing is visible as fewer seeds in a cell.
+lambda_os, width, seed, run, stage (key of the stage that produced the row), source (train | eval |
+reference), eval (evaluation name), step (env steps), metric, value. Training curves come from
+each run's metrics.jsonl and final returns from the evaluation stages, both labelled by the run's
+*training* condition (``eval`` names the env it was evaluated on); reference policies (random,
+servo) appear with their policy as the method and the labels of the env they were evaluated on.
+``summary.csv`` condenses the final returns per cell (mean +/- std, interquartile mean with a
+bootstrap interval); ``sources.json`` maps every run and evaluation key to its files, config hash
+and code version. Only finished stages contribute (in the store, or already in the aggregates);
+what is missing is visible as fewer seeds in a cell.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from pipeline.stats import iqm_confidence_interval, mean_std
 from pipeline.store import Store
 
 COLUMNS = ["experiment", "cell", "method", "env", "task", "background", "num_videos", "distractors", "lambda_radv",
-           "lambda_os", "width", "seed", "run", "source", "eval", "step", "metric", "value"]
+           "lambda_os", "width", "seed", "run", "stage", "source", "eval", "step", "metric", "value"]
 
 
 def _env_labels(env: dict[str, Any]) -> dict[str, Any]:
@@ -39,12 +40,12 @@ def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[st
     """(long table, sources): sources says which run and evaluation fed which rows."""
     rows: list[dict[str, Any]] = []
     sources: dict[str, Any] = {"runs": {}, "evaluations": {}}
-    base = {"experiment": experiment.name}
+    base = {"experiment": experiment.output_name}
     for run in experiment.runs:
         run_dir = store.run_dir(run.key)
         if not is_done(run_dir):
             continue
-        labels = {**base, "cell": run.cell, **run.labels, "run": run.key}
+        labels = {**base, "cell": run.cell, **run.labels, "run": run.key, "stage": run.key}
         provenance = json.loads((run_dir / "provenance.json").read_text())
         sources["runs"][run.key] = {"cell": run.cell, "seed": run.seed, "run_dir": str(run_dir),
                                     "config_sha256": provenance.get("config_sha256"),
@@ -64,11 +65,11 @@ def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[st
         result = json.loads(store.eval_path(node.key).read_text())
         if node.kind == dag.EVAL:  # labelled by the training condition; the eval column names the env
             run = experiment.run_by_key()[node.payload["run"]]
-            labels = {**base, "cell": run.cell, **run.labels, "run": run.key}
+            labels = {**base, "cell": run.cell, **run.labels, "run": run.key, "stage": node.key}
             step, source = run.config["budget"]["steps"], "eval"
         else:  # labelled by the env it was evaluated on
             labels = {**base, "cell": f"policy={node.payload['policy']}", "method": node.payload["policy"],
-                      "seed": node.payload["seed"], "run": None, **_env_labels(node.payload["env"])}
+                      "seed": node.payload["seed"], "run": None, "stage": node.key, **_env_labels(node.payload["env"])}
             step, source = 0, "reference"
         sources["evaluations"][node.key] = {"kind": node.kind, "name": node.payload["name"],
                                             "run": node.payload.get("run"), "policy": node.payload.get("policy"),
@@ -88,7 +89,7 @@ def summary(frame: pd.DataFrame, seeds: int) -> pd.DataFrame:
     rows = []
     for (cell, name), part in finals.groupby(["cell", "eval"], sort=False):
         mean, std = mean_std(part["value"].tolist())
-        strata = {str(task): group["value"].tolist() for task, group in part.groupby(part["task"].fillna("-"))}
+        strata = {str(task): group["value"].tolist() for task, group in part.groupby(part["task"].astype(object).fillna("-"))}
         point, low, high = iqm_confidence_interval(strata, seed=0)
         rows.append({"cell": cell, "eval": name, "method": part["method"].iloc[0], "n": len(part), "N": seeds,
                      "mean": mean, "std": std, "iqm": point, "iqm_ci_low": low, "iqm_ci_high": high})
@@ -96,9 +97,22 @@ def summary(frame: pd.DataFrame, seeds: int) -> pd.DataFrame:
                                        "iqm_ci_high"])
 
 
-def write(experiment: Experiment, store: Store) -> Path:
+def write(experiment: Experiment, store: Store) -> Path | None:
+    """Aggregate the finished stages of the store. Rows of stages the store lacks but the aggregates
+    already hold (the committed results on a fresh clone) are kept while the experiment still has
+    those stages: aggregating never drops a number that was computed."""
     frame, sources = collect(experiment, store)
-    out = store.experiment_dir(experiment.name)
+    out = store.experiment_dir(experiment.output_name)
+    absent = {node.key for node in dag.build(experiment)} - set(frame["stage"])
+    previous = read(experiment, store)
+    kept = previous[previous["stage"].isin(absent)]
+    if not kept.empty:
+        frame = kept if frame.empty else pd.concat([frame, kept], ignore_index=True)
+        old_sources = json.loads((out / "sources.json").read_text())
+        for section in ("runs", "evaluations"):
+            sources[section].update({k: v for k, v in old_sources.get(section, {}).items() if k in absent})
+    if frame.empty and not out.exists():
+        return None  # nothing finished anywhere yet: no empty aggregates in results/
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "long.csv", frame.to_csv(index=False))
     atomic_write_text(out / "summary.csv", summary(frame, len(experiment.seeds)).to_csv(index=False))
@@ -111,7 +125,7 @@ def read_empty() -> pd.DataFrame:
 
 
 def read(experiment: Experiment, store: Store) -> pd.DataFrame:
-    path = store.experiment_dir(experiment.name) / "long.csv"
+    path = store.experiment_dir(experiment.output_name) / "long.csv"
     if not path.exists() or path.stat().st_size == 0:
         return read_empty()
     return pd.read_csv(path).reindex(columns=COLUMNS)  # a table written before a column was added lacks it

@@ -13,6 +13,7 @@ any other ``key=value`` (Hydra syntax) changes every run's config.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 from pathlib import Path
@@ -88,7 +89,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     render(experiment, store)
     for key, error in result["failed"].items():
         print(f"failed: {key}: {error}", file=sys.stderr)
-    print(f"{result['done']}/{result['total']} stages done; tables and figures in {store.figure_dir(experiment.name)}")
+    print(f"{result['done']}/{result['total']} stages done; tables and figures in "
+          f"{store.figure_dir(experiment.output_name)}")
     return 1 if result["failed"] else 0
 
 
@@ -114,9 +116,8 @@ def cmd_status(args: argparse.Namespace) -> int:
 def render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str]]:
     """Aggregate and render every output of an experiment that has data; list the missing ones."""
     aggregate.write(experiment, store)
-    import json
-
-    sources = json.loads((store.experiment_dir(experiment.name) / "sources.json").read_text())
+    sources_path = store.experiment_dir(experiment.output_name) / "sources.json"
+    sources = json.loads(sources_path.read_text()) if sources_path.exists() else {}
     ctx = Context(experiment, aggregate.read(experiment, store), store, sources)
     written, missing = [], []
     for paper_id in experiment.outputs:
@@ -125,7 +126,7 @@ def render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str]]
             written += renderer.render(ctx)
         else:
             missing.append(f"{paper_id} ({renderer.title}): needs {renderer.needs}; "
-                           f"run: python -m pipeline run {experiment.name}")
+                           f"run: {experiment.command}")
     return written, missing
 
 
@@ -135,7 +136,7 @@ def cmd_figures(args: argparse.Namespace) -> int:
     for name in names:
         experiment = load(name, args.overrides if args.experiments else [])
         written, missing = render(experiment, store)
-        print(f"{name}: wrote {len(written)} files under {store.figure_dir(name)}")
+        print(f"{name}: wrote {len(written)} files under {store.figure_dir(experiment.output_name)}")
         for line in missing:
             print(f"  missing {line}")
     configs_only = [r for r in RENDERERS.values() if r.from_configs]

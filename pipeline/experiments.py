@@ -28,6 +28,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -97,9 +98,27 @@ class Experiment:
     evaluation_seed: int
     slurm: dict[str, Any]
     overrides: list[str] = dataclasses.field(default_factory=list)  # the experiment's own, for captions
+    cli: list[str] = dataclasses.field(default_factory=list)  # the command line's overrides
+
+    @property
+    def output_name(self) -> str:
+        """The folder of its aggregates and figures: the name, plus the command-line overrides when
+        there are any, so that ``mini_manyworld budget=smoke`` never overwrites ``mini_manyworld``."""
+        return f"{self.name}+{variant_name(self.cli)}" if self.cli else self.name
+
+    @property
+    def command(self) -> str:
+        return " ".join(["python -m pipeline run", self.name, *self.cli])
 
     def run_by_key(self) -> dict[str, Run]:
         return {run.key: run for run in self.runs}
+
+
+def variant_name(cli: list[str]) -> str:
+    """Command-line overrides as a folder-safe name: ``budget=smoke seeds=[0,1]`` -> ``budget-smoke+seeds-0_1``."""
+    parts = [re.sub(r"[^A-Za-z0-9._-]", "", arg.replace("=", "-").replace(",", "_").replace("/", "_")) for arg in cli]
+    name = "+".join(parts)
+    return name if len(name) <= 80 else digest(cli)
 
 
 def experiment_dir() -> Path:
@@ -253,4 +272,5 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
     if bad:
         raise ExperimentError(f"unknown output '{bad[0]}'; valid paper ids: {', '.join(sorted(RENDERERS))}")
     return Experiment(name, spec.get("description", ""), outputs, budget, seeds, runs, evaluations, references,
-                      int(spec.get("evaluation_seed", 0)), slurm, [*spec.get("overrides", []), *run_overrides])
+                      int(spec.get("evaluation_seed", 0)), slurm, [*spec.get("overrides", []), *run_overrides],
+                      list(cli))

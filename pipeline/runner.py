@@ -18,7 +18,7 @@ from pipeline.store import Lock, Store
 
 
 def manifest_path(store: Store, experiment: Experiment):
-    return store.experiment_dir(experiment.name) / "manifest.json"
+    return store.experiment_dir(experiment.output_name) / "manifest.json"
 
 
 def read_manifest(store: Store, experiment: Experiment) -> dict[str, Any]:
@@ -176,4 +176,4 @@ def _write_manifest(experiment: Experiment, store: Store, rows, done: set[str]) 
     what changed since (a slot whose new node is not done keeps its previous entry)."""
     nodes = read_manifest(store, experiment).get("nodes", {})
     nodes.update({node.slot: dag.manifest_entry(node) for node, _, _ in rows if node.key in done})
-    atomic_write_json(manifest_path(store, experiment), {"experiment": experiment.name, "nodes": nodes})
+    atomic_write_json(manifest_path(store, experiment), {"experiment": experiment.output_name, "nodes": nodes})

@@ -31,7 +31,7 @@ class Context:
 
     @property
     def out_dir(self) -> Path:
-        path = self.store.figure_dir(self.experiment.name)
+        path = self.store.figure_dir(self.experiment.output_name)
         path.mkdir(parents=True, exist_ok=True)
         return path
 

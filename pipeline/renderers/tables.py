@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
 from pathlib import Path
 from typing import Any
@@ -188,7 +189,9 @@ def table2(ctx: Context) -> list[Path]:
     rows = [[e["label"], f"{e['lambda_radv']:g}", f"{e['lambda_os']:g}"] for e in lambda_entries()]
     return write_table(ctx, "table2", ["Domain and Task", "λ_Radv", "λ_Os"], rows,
                        "Hyperparameters of TIA per domain, as configured (configs/lambdas.yaml).",
-                       {"source": str(config_dir() / "lambdas.yaml")})
+                       # Which file, by content: an absolute path would differ between checkouts.
+                       {"source": "configs/lambdas.yaml",
+                        "sha256": hashlib.sha256((config_dir() / "lambdas.yaml").read_bytes()).hexdigest()})
 
 
 def _final_returns(frame: pd.DataFrame) -> pd.DataFrame:

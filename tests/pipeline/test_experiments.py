@@ -29,6 +29,9 @@ def test_changing_one_value_changes_only_its_dependants(configs):
     assert experiments.load("a", ["threads=2"]).runs[0].key == a.runs[0].key
     assert experiments.load("a", ["budget.steps=750"]).runs[0].key != a.runs[0].key
     assert [r.seed for r in experiments.load("a", ["seeds=[3,4]"]).runs] == [3, 4, 3, 4]
+    # Command-line variants get their own aggregates and figures, never the experiment's own.
+    assert a.output_name == "a"
+    assert experiments.load("a", ["budget=smoke", "seeds=[3,4]"]).output_name == "a+budget-smoke+seeds-3_4"
 
 
 @pytest.mark.parametrize("spec, overrides, message", [

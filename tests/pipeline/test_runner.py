@@ -6,6 +6,7 @@ import sys
 import time
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from pipeline import experiments, runner
@@ -133,6 +134,32 @@ def test_a_failed_run_is_isolated_recorded_and_shown_as_missing_seeds(configs, s
     assert any("missing (0/1 seeds)" in cell for row in table["rows"] for cell in row)
     assert main(["status", "tiny", "--results", str(store.root), "--figures", str(store.figures)]) == 0
     assert "error: FloatingPointError: non-finite" in capsys.readouterr().out
+
+
+def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs, store, tmp_path):
+    """A fresh clone has the committed aggregates but no runs: rendering keeps every number."""
+    import shutil
+
+    from pipeline.cli import render
+    from pipeline.store import Store
+
+    configs("tiny", TINY_EXPERIMENT)
+    experiment = experiments.load("tiny")
+    runner.run(experiment, store, DebugExecutor())
+    render(experiment, store)
+    clone = Store.at(tmp_path / "clone", tmp_path / "clone_figs")
+    shutil.copytree(store.experiment_dir("tiny"), clone.experiment_dir("tiny"))
+    written, missing = render(experiment, clone)
+    for name in ("long.csv", "summary.csv", "sources.json"):
+        assert (clone.experiment_dir("tiny") / name).read_text() == (store.experiment_dir("tiny") / name).read_text()
+    table = (clone.figure_dir("tiny") / "table4.json").read_text()
+    assert table == (store.figure_dir("tiny") / "table4.json").read_text()
+    assert missing == [m for m in missing if m.startswith("fig5")]  # media live in the run directories
+    # Stages the experiment no longer has (the runs of another seed) are no longer reported; the
+    # reference policies' evaluations do not depend on the seed of the runs and stay.
+    configs("tiny", {**TINY_EXPERIMENT, "seeds": [1]})
+    render(experiments.load("tiny"), clone)
+    assert set(pd.read_csv(clone.experiment_dir("tiny") / "long.csv")["source"]) == {"reference"}
 
 
 def pipeline_command(store, *args):
