@@ -89,7 +89,8 @@ def summary(frame: pd.DataFrame, seeds: int) -> pd.DataFrame:
     rows = []
     for (cell, name), part in finals.groupby(["cell", "eval"], sort=False):
         mean, std = mean_std(part["value"].tolist())
-        strata = {str(task): group["value"].tolist() for task, group in part.groupby(part["task"].astype(object).fillna("-"))}
+        tasks = part["task"].astype(object).fillna("-")
+        strata = {str(task): group["value"].tolist() for task, group in part.groupby(tasks)}
         point, low, high = iqm_confidence_interval(strata, seed=0)
         rows.append({"cell": cell, "eval": name, "method": part["method"].iloc[0], "n": len(part), "N": seeds,
                      "mean": mean, "std": std, "iqm": point, "iqm_ci_low": low, "iqm_ci_high": high})

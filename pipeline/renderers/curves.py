@@ -121,6 +121,8 @@ def _has_train(metric: str, select: dict[str, Any] | None = None):
 
 
 LEARNING = "evaluation return (mean ± std over seeds)"
+
+
 def _learning_curves(paper_id: str, title: str, select: dict[str, Any] | None = None) -> None:
     needs = "eval/return curves in the runs' metrics.jsonl"
     if select:

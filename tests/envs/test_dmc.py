@@ -5,7 +5,16 @@ import pytest
 
 from tia.config import ConfigError, compose, env_from_dict, load
 from tia.envs import make_env
-from tia.envs.backgrounds import CROP_CLIPS, CROP_FRAMES, BackgroundError, embedded_labels, load_videos, video_files
+from tia.envs.backgrounds import (
+    CROP_CLIPS,
+    CROP_FRAMES,
+    BackgroundError,
+    crop_clip,
+    embedded_clip,
+    embedded_labels,
+    load_videos,
+    video_files,
+)
 from tia.envs.dmc import GREY_FLOOR_DOMAINS, TASKS, DMCEnv
 
 
@@ -139,11 +148,12 @@ def test_crops_classes_hold_enough_distinct_clips_for_the_video_count_experiment
     assert len({frames.tobytes() for _, frames in clips}) == 24
     assert all((frames[0] != frames[-1]).mean() > 0.2 for _, frames in clips)  # they move
     # The clips are data: the run seed chooses which, never what they show.
-    again = dict(load_videos("embedded:train_crops", 64, 24, np.random.default_rng(5)))
-    assert all(np.array_equal(frames, again[label]) for label, frames in clips if label in again)
+    crop_clip.cache_clear()
+    label, frames = clips[0]
+    assert np.array_equal(embedded_clip(label, 64), frames)
     env = load(["env=dmc", "env.background=video", "env.video_source=embedded:train_crops", "env.num_videos=737"]).env
     assert env.num_videos == 737
-    with pytest.raises(ConfigError, match="'env.num_videos' is 9 but embedded:train holds 8 videos; .* embedded:train_crops"):
+    with pytest.raises(ConfigError, match="'env.num_videos' is 9 but embedded:train holds 8 videos; .*_crops"):
         load(["env=dmc", "env.background=video", "env.num_videos=9"])
     with pytest.raises(ConfigError, match="valid choices: embedded:train, embedded:transfer, embedded:train_crops"):
         load(["env=dmc", "env.background=video", "env.video_source=embedded:kinetics"])
