@@ -149,12 +149,12 @@ def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs,
     render(experiment, store)
     clone = Store.at(tmp_path / "clone", tmp_path / "clone_figs")
     shutil.copytree(store.experiment_dir("tiny"), clone.experiment_dir("tiny"))
-    written, missing = render(experiment, clone)
+    _, missing = render(experiment, clone)
     for name in ("long.csv", "summary.csv", "sources.json"):
         assert (clone.experiment_dir("tiny") / name).read_text() == (store.experiment_dir("tiny") / name).read_text()
     table = (clone.figure_dir("tiny") / "table4.json").read_text()
     assert table == (store.figure_dir("tiny") / "table4.json").read_text()
-    assert missing == [m for m in missing if m.startswith("fig5")]  # media live in the run directories
+    assert all(m.startswith("fig5") for m in missing)  # only the media, which live in the run directories
     # Stages the experiment no longer has (the runs of another seed) are no longer reported; the
     # reference policies' evaluations do not depend on the seed of the runs and stay.
     configs("tiny", {**TINY_EXPERIMENT, "seeds": [1]})
