@@ -180,7 +180,8 @@ def cell_overrides(cell: dict[str, Any]) -> list[str]:
     return groups + keys
 
 
-def _lambdas() -> list[dict[str, Any]]:
+def lambda_entries() -> list[dict[str, Any]]:
+    """The paper's Table 2 as configured: configs/lambdas.yaml."""
     return yaml.safe_load((config_dir() / "lambdas.yaml").read_text())
 
 
@@ -198,7 +199,7 @@ def _matches(selector: dict[str, Any], config: dict[str, Any]) -> bool:
 
 def lambda_overrides(config: dict[str, Any]) -> list[str]:
     """The paper's Table 2 values for a TIA config (first matching entry of configs/lambdas.yaml)."""
-    for entry in _lambdas():
+    for entry in lambda_entries():
         selector = {k: v for k, v in entry.items() if k not in ("label", "lambda_radv", "lambda_os")}
         if _matches(selector, config):
             return [f"method.lambda_radv={entry['lambda_radv']}", f"method.lambda_os={entry['lambda_os']}"]

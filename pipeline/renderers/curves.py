@@ -17,7 +17,7 @@ import pandas as pd  # noqa: E402
 from tia.rundir import atomic_write_bytes, atomic_write_json  # noqa: E402
 
 from pipeline.renderers import Context, register  # noqa: E402
-from pipeline.renderers.tables import METHOD_NAMES  # noqa: E402
+from pipeline.renderers.tables import METHOD_NAMES, first_evaluation_returns  # noqa: E402
 
 COLOURS = {"tia": "tab:red", "dreamer": "tab:blue", "inverse": "tab:green"}
 
@@ -168,21 +168,15 @@ def fig8(ctx: Context) -> list[Path]:
     return save_figure(ctx, "fig8", fig, provenance)
 
 
-def _finals(ctx: Context) -> pd.DataFrame:
-    frame = ctx.frame
-    first = ctx.experiment.evaluations[0].name if ctx.experiment.evaluations else "in_domain"
-    return frame[(frame["source"] == "eval") & (frame["metric"] == "return") & (frame["eval"] == first)]
-
-
 def _has_finals(column: str | None = None):
     def check(ctx: Context) -> bool:
-        finals = _finals(ctx)
+        finals = first_evaluation_returns(ctx)
         return not finals.empty and (column is None or finals[column].nunique() > 1)
     return check
 
 
 def final_bars(ctx: Context, paper_id: str, x: str, title: str, xlabel: str) -> list[Path]:
-    finals = _finals(ctx)
+    finals = first_evaluation_returns(ctx)
     groups = list(dict.fromkeys(finals["background"].fillna("-")))
     fig, axes = plt.subplots(1, len(groups), figsize=(4.5 * len(groups), 3.2), squeeze=False)
     provenance: dict[str, Any] = {}
@@ -217,7 +211,7 @@ def fig7(ctx: Context) -> list[Path]:
 @register("fig9b", "Final returns against the number of background videos (box plot)", "figure",
           "final evaluations of runs with several env.num_videos values", _has_finals("num_videos"))
 def fig9b(ctx: Context) -> list[Path]:
-    finals = _finals(ctx).sort_values(["method", "num_videos"], kind="stable")
+    finals = first_evaluation_returns(ctx).sort_values(["method", "num_videos"], kind="stable")
     fig, ax = plt.subplots(figsize=(5, 3.2))
     labels, data = [], []
     for (method, videos), rows in finals.groupby(["method", "num_videos"], sort=False):

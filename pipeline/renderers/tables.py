@@ -8,12 +8,12 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
-import yaml
 
 from tia.config import config_dir
 from tia.rundir import atomic_write_json, atomic_write_text
 
 from pipeline import dag
+from pipeline.experiments import lambda_entries
 from pipeline.renderers import Context, register
 from pipeline.stats import mean_std, welch_t_test
 
@@ -51,7 +51,7 @@ def write_table(ctx: Context, paper_id: str, header: list[str], rows: list[list[
 
 
 def _has_evals(ctx: Context) -> bool:
-    return bool(((ctx.frame["source"] == "eval") & (ctx.frame["metric"] == "return")).any())
+    return not _final_returns(ctx.frame).empty
 
 
 def _column_label(labels: dict[str, Any], keys: tuple[str, ...]) -> str:
@@ -179,10 +179,6 @@ def table3(ctx: Context) -> list[Path]:
                           "DeepMind Control transfer performance: transfer to another video class as background.")
 
 
-def lambda_entries() -> list[dict[str, Any]]:
-    return yaml.safe_load((config_dir() / "lambdas.yaml").read_text())
-
-
 @register("table2", "TIA's lambda_Radv / lambda_Os per domain (from configs/lambdas.yaml)", "table",
           "configs/lambdas.yaml", lambda ctx: True, from_configs=True)
 def table2(ctx: Context) -> list[Path]:
@@ -198,6 +194,13 @@ def _final_returns(frame: pd.DataFrame) -> pd.DataFrame:
     return frame[(frame["source"] == "eval") & (frame["metric"] == "return")]
 
 
+def first_evaluation_returns(ctx: Context) -> pd.DataFrame:
+    """The runs' final returns on the experiment's first evaluation (in-domain)."""
+    first = ctx.experiment.evaluations[0].name if ctx.experiment.evaluations else "in_domain"
+    finals = _final_returns(ctx.frame)
+    return finals[finals["eval"] == first]
+
+
 @register("text_ttest", "Welch's t-test, TIA vs Dreamer, final in-domain returns per task", "table",
           "final in-domain evaluations of TIA and Dreamer runs on the same tasks",
           lambda ctx: _final_returns(ctx.frame)["method"].isin(["tia"]).any()
@@ -205,8 +208,7 @@ def _final_returns(frame: pd.DataFrame) -> pd.DataFrame:
 def text_ttest(ctx: Context) -> list[Path]:
     """TIA against Dreamer trained in the same condition (task or distractor count, and background):
     a Dreamer without background is never pooled with one trained on video."""
-    finals = _final_returns(ctx.frame)
-    finals = finals[finals["eval"] == ctx.experiment.evaluations[0].name]
+    finals = first_evaluation_returns(ctx)
     key = "task" if finals["task"].notna().any() else "distractors"
     paper = {c["task"]: c for c in (ctx.reference("text_ttest") or {}).get("cells", [])}
     rows, provenance = [], {}
