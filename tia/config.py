@@ -277,7 +277,8 @@ def _check_consistency(config: Config) -> None:
 
 def check_dmc(env: "DMCConfig") -> None:
     """Fail early on a DMC env that cannot be built: unknown task, missing or empty video folder."""
-    from tia.envs.backgrounds import EMBEDDED_PREFIX, BackgroundError, embedded_classes, embedded_labels, video_files
+    from tia.envs.backgrounds import (CROP_SUFFIX, EMBEDDED_PREFIX, BackgroundError, embedded_classes, embedded_labels,
+                                      video_files)
     from tia.envs.dmc import TASKS
 
     if env.task not in TASKS:
@@ -293,7 +294,7 @@ def check_dmc(env: "DMCConfig") -> None:
         if env.num_videos > available:
             raise ConfigError(f"'env.num_videos' is {env.num_videos} but {env.video_source} holds {available} "
                               "videos; point env.video_source at a folder of videos (e.g. a Kinetics class) "
-                              f"or use {EMBEDDED_PREFIX}{name.removesuffix('_crops')}_crops")
+                              f"or use {EMBEDDED_PREFIX}{name.removesuffix(CROP_SUFFIX)}{CROP_SUFFIX}")
         return
     try:
         files = video_files(env.video_source)
