@@ -10,7 +10,7 @@ defaults:
 
 seed: 0
 run_dir: null
-device: cpu
+device: auto
 threads: 0
 
 # Learning hyper-parameters shared by every method: the original dmc config (reference section 1.11).

@@ -14,19 +14,20 @@ what is missing is visible as fewer seeds in a cell.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
-from tia.rundir import atomic_write_json, atomic_write_text, is_done, read_metrics
+from tia.rundir import (DONE, PROVENANCE, RunDirError, atomic_write_json, atomic_write_text, is_done, read_json,
+                        read_metrics)
 
 from pipeline import dag
 from pipeline.experiments import Experiment
 from pipeline.stats import iqm_confidence_interval, mean_std
 from pipeline.store import Store
 
+RERUN_ADVICE = "restore it from a backup, or delete the run directory to train it again"
 COLUMNS = ["experiment", "cell", "method", "env", "task", "background", "num_videos", "distractors", "lambda_radv",
            "lambda_os", "width", "seed", "run", "stage", "source", "eval", "step", "metric", "value"]
 
@@ -46,13 +47,13 @@ def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[st
         if not is_done(run_dir):
             continue
         labels = {**base, "cell": run.cell, **run.labels, "run": run.key, "stage": run.key}
-        provenance = json.loads((run_dir / "provenance.json").read_text())
+        provenance = read_json(run_dir / PROVENANCE, RERUN_ADVICE)
+        done = read_json(run_dir / DONE, RERUN_ADVICE)
         sources["runs"][run.key] = {"cell": run.cell, "seed": run.seed, "run_dir": str(run_dir),
                                     "config_sha256": provenance.get("config_sha256"),
                                     "git_commit": provenance.get("git_commit"),
                                     "learner_version": provenance.get("learner_version"),
-                                    **{k: json.loads((run_dir / "DONE").read_text()).get(k)
-                                       for k in ("wall_time_s", "updates", "env_steps")}}
+                                    **{k: done.get(k) for k in ("wall_time_s", "updates", "env_steps")}}
         for line in read_metrics(run_dir):
             for metric, value in line.items():
                 if metric in ("env_step", "updates") or not isinstance(value, (int, float)) or isinstance(value, bool):
@@ -60,16 +61,17 @@ def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[st
                 rows.append({**labels, "source": "train", "eval": None, "step": line["env_step"],
                              "metric": metric, "value": float(value)})
     for node in dag.build(experiment):
-        if node.kind == dag.TRAIN or not store.eval_path(node.key).exists():
+        result = None if node.kind == dag.TRAIN else store.read_eval(node.key)
+        if result is None:
             continue
-        result = json.loads(store.eval_path(node.key).read_text())
         if node.kind == dag.EVAL:  # labelled by the training condition; the eval column names the env
             run = experiment.run_by_key()[node.payload["run"]]
             labels = {**base, "cell": run.cell, **run.labels, "run": run.key, "stage": node.key}
             step, source = run.config["budget"]["steps"], "eval"
         else:  # labelled by the env it was evaluated on
             labels = {**base, "cell": f"policy={node.payload['policy']}", "method": node.payload["policy"],
-                      "seed": node.payload["seed"], "run": None, "stage": node.key, **_env_labels(node.payload["env"])}
+                      "seed": node.payload["episode_seed"], "run": None, "stage": node.key,
+                      **_env_labels(node.payload["env"])}
             step, source = 0, "reference"
         sources["evaluations"][node.key] = {"kind": node.kind, "name": node.payload["name"],
                                             "run": node.payload.get("run"), "policy": node.payload.get("policy"),
@@ -109,7 +111,7 @@ def write(experiment: Experiment, store: Store) -> Path | None:
     kept = previous[previous["stage"].isin(absent)]
     if not kept.empty:
         frame = kept if frame.empty else pd.concat([frame, kept], ignore_index=True)
-        old_sources = json.loads((out / "sources.json").read_text())
+        old_sources = read_json(out / "sources.json", _restore_advice(out / "sources.json"))
         for section in ("runs", "evaluations"):
             sources[section].update({k: v for k, v in old_sources.get(section, {}).items() if k in absent})
     if frame.empty and not out.exists():
@@ -129,4 +131,17 @@ def read(experiment: Experiment, store: Store) -> pd.DataFrame:
     path = store.experiment_dir(experiment.output_name) / "long.csv"
     if not path.exists() or path.stat().st_size == 0:
         return read_empty()
-    return pd.read_csv(path).reindex(columns=COLUMNS)  # a table written before a column was added lacks it
+    try:
+        frame = pd.read_csv(path)
+    except (ValueError, UnicodeDecodeError) as error:  # pandas' ParserError is a ValueError
+        raise RunDirError(f"{path} is damaged ({' '.join(str(error).split())[:200]}): "
+                          f"{_restore_advice(path)}") from None
+    missing = {"stage", "source", "metric", "value"} - set(frame.columns)
+    if missing:
+        raise RunDirError(f"{path} lacks the column '{sorted(missing)[0]}': {_restore_advice(path)}")
+    return frame.reindex(columns=COLUMNS)  # a table written before a column was added lacks it
+
+
+def _restore_advice(path: Path) -> str:
+    return (f"restore it (`git checkout -- {path}` for committed results), or delete it to rebuild it from the "
+            "stages in the results folder (numbers whose stages are not there are then lost)")

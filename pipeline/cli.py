@@ -19,17 +19,41 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from tia.config import ConfigError, config_dir
+from tia.config import SWEEP_HINT, ConfigError, config_dir
+from tia.rundir import RunDirError, atomic_write_bytes, os_error_message
 
-from pipeline import aggregate, runner
+from pipeline import runner, stamps
 from pipeline.executors import DebugExecutor, Executor, LocalExecutor, SlurmExecutor, SlurmSettings
 from pipeline.experiments import Experiment, ExperimentError, available, load
-from pipeline.renderers import RENDERERS, Context
 from pipeline.store import Store
+
+# The presentation layer (pandas, matplotlib, scipy: about a second to import) is loaded only by
+# the commands that aggregate or render, so that list, status and --dry-run answer at once.
 
 
 def _store(args: argparse.Namespace) -> Store:
     return Store.at(args.results, args.figures)
+
+
+def check_writable(*folders: Path) -> None:
+    """Fail before any work when an output folder cannot be written (read-only, missing parent)."""
+    for folder in folders:
+        probe = folder / ".write-test"
+        try:
+            atomic_write_bytes(probe, b"")
+            probe.unlink()
+        except OSError as error:
+            raise RuntimeError(f"cannot write to {folder}: {os_error_message(error)} (--results / --figures)") \
+                from None
+
+
+def check_outputs(experiment: Experiment) -> None:
+    from pipeline.renderers import RENDERERS
+
+    bad = [o for o in experiment.outputs if o not in RENDERERS]
+    if bad:
+        raise ExperimentError(f"experiment '{experiment.name}': unknown output '{bad[0]}'; valid paper ids: "
+                              f"{', '.join(sorted(RENDERERS))}")
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -79,6 +103,9 @@ def make_executor(args: argparse.Namespace, experiment: Experiment, store: Store
 def cmd_run(args: argparse.Namespace) -> int:
     store = _store(args)
     experiment = load(args.experiment, args.overrides)
+    if not args.dry_run:
+        check_outputs(experiment)
+        check_writable(store.root, store.figures)
     rows = runner.plan(experiment, store)
     print(f"experiment {experiment.name}: {len(experiment.runs)} runs, {len(rows)} stages")
     print(runner.format_plan(rows))
@@ -113,8 +140,16 @@ def cmd_status(args: argparse.Namespace) -> int:
     return 0
 
 
-def render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str]]:
-    """Aggregate and render every output of an experiment that has data; list the missing ones."""
+def render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str], bool]:
+    """Aggregate and render every output of an experiment that has data, unless nothing they are
+    made from changed since the last time (:mod:`pipeline.stamps`). Returns the files written, the
+    outputs that lack data, and whether it was up to date."""
+    stamp = stamps.up_to_date(experiment, store)
+    if stamp is not None:
+        return [Path(p) for p in stamp["outputs"]], list(stamp.get("missing", [])), True
+    from pipeline import aggregate
+    from pipeline.renderers import RENDERERS, Context
+
     aggregate.write(experiment, store)
     sources_path = store.experiment_dir(experiment.output_name) / "sources.json"
     sources = json.loads(sources_path.read_text()) if sources_path.exists() else {}
@@ -127,23 +162,33 @@ def render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str]]
         else:
             missing.append(f"{paper_id} ({renderer.title}): needs {renderer.needs}; "
                            f"run: {experiment.command}")
-    return written, missing
+    stamps.record(experiment, store, written, missing)
+    return written, missing, False
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
+    from pipeline import aggregate
+    from pipeline.renderers import RENDERERS, Context
+
     store = _store(args)
     names = args.experiments or available()
-    for name in names:
-        experiment = load(name, args.overrides if args.experiments else [])
-        written, missing = render(experiment, store)
-        print(f"{name}: wrote {len(written)} files under {store.figure_dir(experiment.output_name)}")
+    experiments = [load(name, args.overrides if args.experiments else []) for name in names]
+    for experiment in experiments:
+        check_outputs(experiment)
+    check_writable(store.root, store.figures)
+    for name, experiment in zip(names, experiments):
+        written, missing, current = render(experiment, store)
+        print(f"{name}: {'up to date' if current else 'wrote'} {len(written)} files under "
+              f"{store.figure_dir(experiment.output_name)}")
         for line in missing:
             print(f"  missing {line}")
-    configs_only = [r for r in RENDERERS.values() if r.from_configs]
-    for renderer in configs_only:
-        ctx = Context(Experiment("configs", "", [], "", [], [], [], [], 0, {}), aggregate.read_empty(), store, {})
-        renderer.render(ctx)
-        print(f"configs: wrote {renderer.paper_id} under {store.figure_dir('configs')}")
+    configs = Experiment("configs", "", [], "", [], [], [], [], 0, {})  # Table 2: drawn from configs/ alone
+    if stamps.up_to_date(configs, store) is None:
+        written = []
+        for renderer in [r for r in RENDERERS.values() if r.from_configs]:
+            written += renderer.render(Context(configs, aggregate.read_empty(), store, {}))
+        stamps.record(configs, store, written, [])
+    print(f"configs: Table 2 under {store.figure_dir('configs')}")
     return 0
 
 
@@ -163,7 +208,7 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--jobs", type=int, default=0, help="local: parallel jobs (default: cores / threads)")
     run.add_argument("--threads", type=int, default=0, help="local: torch threads per job (default 1)")
     run.add_argument("--keep-going", action="store_true", help="continue after a failed stage")
-    run.add_argument("--device", default="cpu", help="cpu, cuda or auto for every stage")
+    run.add_argument("--device", default="auto", help="cpu, cuda, cuda:N or auto (CUDA when present; default)")
     for flag, kind in (("--timeout-min", int), ("--cpus-per-task", int), ("--mem-gb", int),
                        ("--gpus-per-node", int), ("--partition", str), ("--signal-delay-s", int)):
         run.add_argument(flag, type=kind, default=None, help="slurm: per-job resource")
@@ -181,6 +226,9 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     """The command line, with flags and positionals in any order (``run <experiment> --dry-run
     seeds=[0]`` as well as ``run <experiment> seeds=[0] --dry-run``)."""
     top = parser()
+    hydra = [arg for arg in (sys.argv[1:] if argv is None else argv) if arg in ("-m", "--multirun", "--cfg")]
+    if hydra:
+        top.error(f"'{hydra[0]}' is a Hydra flag of single runs; the pipeline runs grids itself: {SWEEP_HINT}")
     args, rest = top.parse_known_args(argv)
     stray = [arg for arg in rest if arg.startswith("-")]
     if stray or (rest and args.command == "list"):
@@ -196,6 +244,9 @@ def main(argv: list[str] | None = None) -> int:
     commands = {"list": cmd_list, "run": cmd_run, "status": cmd_status, "figures": cmd_figures}
     try:
         return commands[args.command](args)
-    except (ExperimentError, ConfigError, RuntimeError) as error:
+    except (ExperimentError, ConfigError, RunDirError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:
+        print(f"error: {os_error_message(error)}", file=sys.stderr)
         return 2

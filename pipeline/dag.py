@@ -7,8 +7,8 @@ import dataclasses
 from typing import Any
 
 from tia import LEARNER_VERSION
-from tia.config import from_dict, identity
-from tia.rundir import is_done, read_metrics
+from tia.config import first_difference, identity
+from tia.rundir import has_checkpoint, is_done, read_metrics
 
 from pipeline.experiments import Evaluation, Experiment, digest
 from pipeline.store import Lock, Store
@@ -38,13 +38,16 @@ def build(experiment: Experiment) -> list[Node]:
                           {"config": run.config}, f"train|{run.slot}"))
         for evaluation in experiment.evaluations:
             env = eval_env(run.config, evaluation)
-            spec = {"run": run.key, "env": env, "episodes": evaluation.episodes, "seed": experiment.evaluation_seed}
+            # The run's own seed builds the env (an in-domain evaluation plays the training videos);
+            # the experiment's evaluation seed draws the episodes, the same for every run and policy.
+            spec = {"run": run.key, "env": env, "episodes": evaluation.episodes,
+                    "episode_seed": experiment.evaluation_seed, "env_seed": run.seed}
             nodes.append(Node(digest({"evaluate": spec, "learner": LEARNER_VERSION}), EVAL,
                               f"evaluate {run.cell} seed={run.seed} on {evaluation.name}", [run.key],
                               {**spec, "name": evaluation.name}, f"eval|{evaluation.name}|{run.slot}"))
             for policy in experiment.references:
                 ref = {"policy": policy, "env": env, "episodes": evaluation.episodes,
-                       "seed": experiment.evaluation_seed}
+                       "episode_seed": experiment.evaluation_seed, "env_seed": experiment.evaluation_seed}
                 key = digest({"reference": ref, "learner": LEARNER_VERSION})
                 if key not in references:
                     references[key] = Node(key, REFERENCE, f"{policy} policy on {evaluation.name} ({_env_title(env)})",
@@ -63,25 +66,27 @@ def _env_title(env: dict[str, Any]) -> str:
 def is_complete(node: Node, store: Store) -> bool:
     if node.kind == TRAIN:
         return is_done(store.run_dir(node.key))
-    return store.eval_path(node.key).is_file()
+    return store.eval_problem(node.key) is None
 
 
 def state(node: Node, store: Store, manifest: dict[str, Any]) -> tuple[str, str]:
     """(state, reason): done | running | failed | to run, with why it would run."""
     if is_complete(node, store):
         return "done", ""
-    if Lock(store.lock_path(node.key)).is_held_elsewhere():
-        holder = Lock(store.lock_path(node.key)).holder() or {}
-        return "running", f"by pid {holder.get('pid')} on {holder.get('host')}"
+    lock = Lock(store.lock_path(node.key))
+    if lock.is_held_elsewhere() and not lock.is_stale():
+        return "running", lock.describe()
     status = store.read_status(node.key)
     if status.get("slurm_job") and status.get("state") in ("submitted", "running"):
         return "running", f"slurm job {status['slurm_job']}"
     if status.get("state") == "failed":
         return "failed", f"failed before: {status.get('error', '?').strip().splitlines()[-1][:200]}"
-    if node.kind == TRAIN and store.run_dir(node.key).joinpath("checkpoints", "latest.pt").exists():
-        lines = read_metrics(store.run_dir(node.key))
+    if node.kind == TRAIN and has_checkpoint(store.run_dir(node.key)):
+        lines = read_metrics(store.run_dir(node.key), strict=False)
         step = lines[-1]["env_step"] if lines else 0
         return "to run", f"partial: resumes from its checkpoint (env step {step})"
+    if node.kind != TRAIN and store.eval_problem(node.key) != "missing":
+        return "to run", f"damaged output, recomputed: {store.eval_problem(node.key)}"
     previous = manifest.get("nodes", {}).get(node.slot)
     if previous and previous["key"] != node.key:
         return "to run", _why_changed(node, previous)
@@ -92,19 +97,10 @@ def _why_changed(node: Node, previous: dict[str, Any]) -> str:
     if previous.get("learner") != LEARNER_VERSION:
         return f"learner changed ({previous.get('learner')} -> {LEARNER_VERSION})"
     if node.kind == TRAIN and "config" in previous:
-        old, new = identity(from_dict(previous["config"])), identity(from_dict(node.payload["config"]))
-        diff = _difference(old, new)
-        return f"config changed ({diff})" if diff else "config changed"
+        old, new = identity(previous["config"]), identity(node.payload["config"])
+        diff = first_difference(old, new)
+        return f"config changed ({diff[0]}: {diff[1]!r} -> {diff[2]!r})" if diff else "config changed"
     return "config changed (an input changed)"
-
-
-def _difference(a: Any, b: Any, prefix: str = "") -> str:
-    if isinstance(a, dict) and isinstance(b, dict):
-        for key in sorted(set(a) | set(b)):
-            if a.get(key) != b.get(key):
-                return _difference(a.get(key), b.get(key), f"{prefix}{key}.")
-        return ""
-    return f"{prefix.rstrip('.')}: {a!r} -> {b!r}"
 
 
 def manifest_entry(node: Node) -> dict[str, Any]:

@@ -24,7 +24,9 @@ and seed becomes a run whose config is composed with Hydra from the presets, exa
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -35,8 +37,8 @@ from typing import Any
 import yaml
 
 from tia import LEARNER_VERSION
-from tia.config import ConfigError, compose, config_dir, from_dict, identity
-from tia.evaluate import SCRIPTED_POLICIES
+from tia.config import Config, ConfigError, compose, config_dir, from_dict, identity, is_sweep
+from tia.envs.policies import SCRIPTED_POLICIES
 
 GROUPS = ("method", "env", "model")
 EXPERIMENT_KEYS = ("description", "outputs", "budget", "seeds", "overrides", "grid", "cells", "conditions", "exclude",
@@ -147,6 +149,9 @@ def split_overrides(args: list[str]) -> tuple[dict[str, Any], list[str]]:
         key, sep, value = arg.partition("=")
         if not sep:
             raise ExperimentError(f"expected key=value, got '{arg}'")
+        if is_sweep(arg):
+            raise ExperimentError(f"'{arg}' is a sweep: put the values in the experiment file's grid or cells "
+                                  f"(configs/experiment/<name>.yaml); a command line sets one value per key")
         if key in EXPERIMENT_OVERRIDES:
             experiment[key] = yaml.safe_load(value)
         else:
@@ -182,7 +187,14 @@ def cell_overrides(cell: dict[str, Any]) -> list[str]:
 
 def lambda_entries() -> list[dict[str, Any]]:
     """The paper's Table 2 as configured: configs/lambdas.yaml."""
-    return yaml.safe_load((config_dir() / "lambdas.yaml").read_text())
+    path = config_dir() / "lambdas.yaml"
+    return copy.deepcopy(_read_yaml(path, path.stat().st_mtime_ns))
+
+
+@functools.lru_cache(maxsize=8)
+def _read_yaml(path: Path, mtime_ns: int) -> Any:
+    """A YAML file, parsed once per process and version of the file (every TIA cell reads Table 2)."""
+    return yaml.safe_load(path.read_text())
 
 
 def _matches(selector: dict[str, Any], config: dict[str, Any]) -> bool:
@@ -208,9 +220,9 @@ def lambda_overrides(config: dict[str, Any]) -> list[str]:
                           f"({env.get('task', env.get('distractors'))}); add an entry or set them in the cell")
 
 
-def run_key(config: dict[str, Any]) -> str:
+def run_key(config: Config) -> str:
     """Identity of a training run: its resolved config without paths/execution keys, and the learner."""
-    return digest({"config": identity(from_dict(config)), "learner": LEARNER_VERSION})
+    return digest({"config": identity(config), "learner": LEARNER_VERSION})
 
 
 def labels(config: dict[str, Any], seed: int) -> dict[str, Any]:
@@ -245,11 +257,10 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
             table = lambda_overrides(config) if config["method"]["name"] == "tia" else []
             table = [o for o in table if o.split("=")[0] not in cell]
             overrides = [*shared, *table, *keys, *run_overrides]
-            cell_config = compose(overrides)
+            cell_config = compose(overrides) if table else config
             for seed in seeds:  # the seed is a plain top-level key: no need to compose again
                 config = {**cell_config, "seed": seed}
-                from_dict(config)
-                runs.append(Run(cell_id(cell), seed, [*overrides, f"seed={seed}"], config, run_key(config),
+                runs.append(Run(cell_id(cell), seed, [*overrides, f"seed={seed}"], config, run_key(from_dict(config)),
                                 labels(config, seed), dict(cell)))
         except ConfigError as error:
             raise ExperimentError(f"experiment '{name}', cell {cell_id(cell)}: {error}") from None
@@ -266,12 +277,7 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
         raise ExperimentError(f"unknown reference policy '{bad[0]}'; valid choices: {', '.join(SCRIPTED_POLICIES)}")
     if "servo" in references and any(r.config["env"]["name"] != "manyworld" for r in runs):
         raise ExperimentError("the servo reference policy needs ManyWorld's true state; it has none on DMC")
-    from pipeline.renderers import RENDERERS
-
     outputs = list(spec.get("outputs") or [])
-    bad = [o for o in outputs if o not in RENDERERS]
-    if bad:
-        raise ExperimentError(f"unknown output '{bad[0]}'; valid paper ids: {', '.join(sorted(RENDERERS))}")
     return Experiment(name, spec.get("description", ""), outputs, budget, seeds, runs, evaluations, references,
                       int(spec.get("evaluation_seed", 0)), slurm, [*spec.get("overrides", []), *run_overrides],
                       list(cli))

@@ -5,15 +5,15 @@ from __future__ import annotations
 import json
 import sys
 import time
-from dataclasses import dataclass, field
-from typing import Any, TextIO
+from typing import Any
 
-from tia.rundir import atomic_write_json, read_metrics
+from tia.rundir import atomic_write_json
 
 from pipeline import dag
 from pipeline.dag import Node
 from pipeline.executors import Executor, Outcome, SlurmExecutor
 from pipeline.experiments import Experiment
+from pipeline.progress import Progress
 from pipeline.store import Lock, Store
 
 
@@ -22,8 +22,17 @@ def manifest_path(store: Store, experiment: Experiment):
 
 
 def read_manifest(store: Store, experiment: Experiment) -> dict[str, Any]:
+    """What the last run of the experiment finished, per slot; a damaged manifest only costs the
+    reasons of --dry-run (it is rewritten at the end of the next run)."""
     path = manifest_path(store, experiment)
-    return json.loads(path.read_text()) if path.exists() else {}
+    if not path.exists():
+        return {}
+    try:
+        manifest = json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError) as error:
+        print(f"warning: ignoring {path}, which is damaged ({error}); it is rewritten after this run", file=sys.stderr)
+        return {}
+    return manifest if isinstance(manifest, dict) else {}
 
 
 def plan(experiment: Experiment, store: Store) -> list[tuple[Node, str, str]]:
@@ -44,49 +53,8 @@ def format_plan(rows: list[tuple[Node, str, str]]) -> str:
     return "\n".join(lines)
 
 
-@dataclass
-class Progress:
-    """One status line on stderr: stages done/total, env steps of the running runs, and an ETA
-    from the rate at which env steps get done: those of training, and those of evaluation
-    episodes (counted when their stage finishes)."""
-
-    nodes: dict[str, Node]
-    stream: TextIO = sys.stderr
-    start: float = field(default_factory=time.time)
-    last: float = 0.0
-    first_steps: float | None = None
-
-    def _steps(self, node: Node, store: Store, done: set[str]) -> tuple[int, int]:
-        """(env steps done, env steps in all) of a stage."""
-        if node.kind != dag.TRAIN:
-            total = node.payload["episodes"] * node.payload["env"]["time_limit"]
-            return (total if node.key in done else 0), total
-        total = node.payload["config"]["budget"]["steps"]
-        if node.key in done:
-            return total, total
-        lines = read_metrics(store.run_dir(node.key))
-        return (lines[-1]["env_step"] if lines else 0), total
-
-    def show(self, done: set[str], running: list[Node], store: Store, force: bool = False) -> None:
-        now = time.time()
-        if not force and now - self.last < 5:
-            return
-        self.last = now
-        progress = {key: self._steps(node, store, done) for key, node in self.nodes.items()}
-        finished, total = sum(p[0] for p in progress.values()), sum(p[1] for p in progress.values())
-        if self.first_steps is None:
-            self.first_steps = finished
-        elapsed = now - self.start
-        rate = (finished - self.first_steps) / elapsed if elapsed > 0 else 0
-        eta = f", ETA {(total - finished) / rate / 60:.1f} min" if rate > 0 and finished < total else ""
-        steps = [f"{progress[n.key][0]}/{progress[n.key][1]}" for n in running if n.kind == dag.TRAIN]
-        running_text = f" | running {len(running)}" + (f" (env steps {', '.join(steps)})" if steps else "")
-        print(f"[pipeline] {len(done)}/{len(self.nodes)} stages done{running_text} | {elapsed / 60:.1f} min{eta}",
-              file=self.stream, flush=True)
-
-
 def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bool = False,
-        device: str = "cpu") -> dict[str, Any]:
+        device: str = "auto") -> dict[str, Any]:
     """Run every node not done; returns {"failed": {key: error}, "done": n}."""
     rows = plan(experiment, store)
     nodes = {node.key: node for node, _, _ in rows}
@@ -102,7 +70,9 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
         if state == "running" and isinstance(executor, SlurmExecutor) and status.get("slurm_job"):
             executor.adopt(node.key, status["slurm_job"])
             running[node.key] = node
-    progress = Progress(nodes)
+    progress = Progress(nodes, store, executor.capacity, done)
+    for key in running:
+        progress.adopted(nodes[key])
     stop_scheduling = False
     try:
         while True:
@@ -123,6 +93,7 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
                 lock = Lock(store.lock_path(node.key))
                 if not lock.acquire():
                     waiting_elsewhere.add(node.key)
+                    progress.waiting(node, lock)
                     continue
                 waiting_elsewhere.discard(node.key)
                 if dag.is_complete(node, store):  # finished by another process just before we locked it
@@ -132,6 +103,7 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
                 locks[node.key] = lock
                 running[node.key] = node
                 store.write_status(node.key, state="queued", error=None, slurm_job=None)
+                progress.started(node)
                 batch.append({"key": node.key, "kind": node.kind, "payload": node.payload,
                               "results": str(store.root.resolve()), "figures": str(store.figures.resolve()),
                               "device": device})
@@ -139,9 +111,10 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
                 executor.submit(batch)
             for outcome in executor.poll():
                 _finish(outcome, store, running, locks, done, failed)
+                progress.finished(nodes[outcome.key], outcome.ok, outcome.message)
                 if not outcome.ok and not keep_going:
                     stop_scheduling = True
-            progress.show(done, list(running.values()), store)
+            progress.tick()
             if not running and (stop_scheduling or not ready) and not waiting_elsewhere:
                 remaining = [k for k in nodes if k not in done and k not in failed]
                 if not remaining or stop_scheduling:
@@ -151,7 +124,7 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
         executor.shutdown()
         for lock in locks.values():
             lock.release()
-    progress.show(done, [], store, force=True)
+        progress.close()
     _write_manifest(experiment, store, rows, done)
     return {"failed": failed, "done": len(done), "total": len(nodes)}
 
@@ -168,7 +141,6 @@ def _finish(outcome: Outcome, store: Store, running: dict[str, Node], locks: dic
         failed[outcome.key] = outcome.message
         if store.read_status(outcome.key).get("state") != "failed":  # e.g. a Slurm job that vanished
             store.write_status(outcome.key, state="failed", error=outcome.message)
-        print(f"[pipeline] stage {outcome.key} failed: {outcome.message}", file=sys.stderr, flush=True)
 
 
 def _write_manifest(experiment: Experiment, store: Store, rows, done: set[str]) -> None:

@@ -12,7 +12,6 @@ import math
 from typing import Sequence
 
 import numpy as np
-from scipy import stats as scipy_stats
 
 
 def mean_std(values: Sequence[float]) -> tuple[float, float]:
@@ -29,12 +28,16 @@ def welch_t_test(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, 
     va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
     t = (a.mean() - b.mean()) / math.sqrt(va + vb)
     dof = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
+    from scipy import stats as scipy_stats  # imported when used: it takes about a second
+
     p = 2 * scipy_stats.t.sf(abs(t), dof)
     return float(t), float(p), float(dof)
 
 
 def iqm(values: Sequence[float]) -> float:
     """Mean of the middle 50 % (scipy's trim_mean with 25 % cut on each side)."""
+    from scipy import stats as scipy_stats
+
     return float(scipy_stats.trim_mean(np.asarray(values, dtype=float), 0.25))
 
 

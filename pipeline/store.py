@@ -26,6 +26,9 @@ from typing import Any
 
 from tia.rundir import atomic_write_json
 
+#: The one file that holds the paper's numbers, each labelled with its place in the paper.
+PAPER_REFERENCE = Path(__file__).resolve().parents[1] / "results" / "paper_reference.yaml"
+
 @dataclass(frozen=True)
 class Store:
     root: Path  # results/
@@ -54,20 +57,66 @@ class Store:
     def lock_path(self, key: str) -> Path:
         return self.root / "locks" / f"{key}.lock"
 
+    # ---- evaluations ---------------------------------------------------------------------------
+    def eval_problem(self, key: str) -> str | None:
+        """Why the stored evaluation cannot be used ("missing", or what is wrong with it); None when it can."""
+        path = self.eval_path(key)
+        if not path.is_file():
+            return "missing"
+        try:
+            value = json.loads(path.read_text())
+        except (ValueError, UnicodeDecodeError) as error:
+            return f"{path} is not valid JSON ({error})"
+        if not isinstance(value, dict):
+            return f"{path} holds no evaluation object"
+        numbers = [value.get(k) for k in ("mean", "std")] + list(value.get("returns") or [None])
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in numbers):
+            return f"{path} lacks its returns, mean or std"
+        return None
+
+    def read_eval(self, key: str) -> dict[str, Any] | None:
+        """The stored evaluation, None when it is missing or damaged (the stage then runs again)."""
+        return None if self.eval_problem(key) else json.loads(self.eval_path(key).read_text())
+
     # ---- status --------------------------------------------------------------------------------
     def read_status(self, key: str) -> dict[str, Any]:
+        """The pipeline's record of a stage; an unreadable one counts as none (it is advisory and
+        rewritten by the stage's next run)."""
         path = self.status_path(key)
-        return json.loads(path.read_text()) if path.exists() else {}
+        try:
+            status = json.loads(path.read_text())
+        except (FileNotFoundError, ValueError, UnicodeDecodeError):
+            return {}
+        return status if isinstance(status, dict) else {}
 
     def write_status(self, key: str, **values: Any) -> None:
         status = {**self.read_status(key), **values, "time": time.time()}
         atomic_write_json(self.status_path(key), status)
 
 
+class LockError(RuntimeError):
+    """The results folder cannot hold stage locks (its file system has no flock)."""
+
+
+def _pid_alive(pid: Any) -> bool:
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, TypeError, ValueError, OverflowError):
+        return True  # someone else's process, or a holder record we cannot read: assume alive
+    return True
+
+
 class Lock:
     """An exclusive lock on a stage instance: ``flock`` on a lock file, so the kernel releases it when
-    its holder dies, even by ``kill -9``; a crashed pipeline never leaves a stage locked. The file
-    names the holder (host, pid) for ``pipeline status``."""
+    its holder dies, even by ``kill -9``; a crashed pipeline never leaves a stage locked on a local
+    disk. The file names the holder (host, pid, since) for ``pipeline status``.
+
+    On a network file system a lock can outlive its holder (an NFSv3 client that died and never came
+    back). A lock held in the name of a dead process of *this* host is broken (the file is replaced);
+    one held from another host cannot be checked from here, so :meth:`describe` says how to break it.
+    """
 
     def __init__(self, path: Path):
         self.path = path
@@ -75,12 +124,20 @@ class Lock:
 
     def acquire(self) -> bool:
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            return False
+        for attempt in range(2):
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                os.close(fd)
+                if attempt or not self.is_stale():
+                    return False
+                self.path.unlink(missing_ok=True)  # a new file: the dead holder keeps the old inode
+            except OSError as error:
+                os.close(fd)
+                raise LockError(f"cannot lock {self.path} ({error.strerror}): the results folder's file system does "
+                                "not support file locks; pass --results <folder> on a local disk or NFSv4") from None
         os.ftruncate(fd, 0)
         os.write(fd, json.dumps({"host": socket.gethostname(), "pid": os.getpid(), "since": time.time()}).encode())
         self._fd = fd
@@ -96,15 +153,32 @@ class Lock:
             fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
         except BlockingIOError:
             return True
+        except OSError:
+            return False  # no locks on this file system: acquire() says so
         finally:
             os.close(fd)
         return False
 
+    def is_stale(self) -> bool:
+        """Held in the name of a process of this host that no longer exists."""
+        holder = self.holder() or {}
+        return holder.get("host") == socket.gethostname() and not _pid_alive(holder.get("pid"))
+
     def holder(self) -> dict[str, Any] | None:
         try:
-            return json.loads(self.path.read_text() or "null")
-        except (FileNotFoundError, json.JSONDecodeError):
+            holder = json.loads(self.path.read_text() or "null")
+        except (FileNotFoundError, ValueError, UnicodeDecodeError):
             return None
+        return holder if isinstance(holder, dict) else None
+
+    def describe(self) -> str:
+        """Who holds the lock, and how to break it if that host is gone."""
+        holder = self.holder() or {}
+        since = holder.get("since")
+        when = time.strftime(" since %Y-%m-%d %H:%M", time.localtime(since)) if isinstance(since, (int, float)) \
+            else ""
+        return (f"by pid {holder.get('pid', '?')} on {holder.get('host', '?')}{when}; if that host is down, "
+                f"delete {self.path}")
 
     def release(self) -> None:
         if self._fd is not None:

@@ -8,7 +8,6 @@ and ``tia.evaluate.evaluate`` / ``evaluate_policy``. Executors call :func:`execu
 from __future__ import annotations
 
 import json
-import math
 import sys
 import traceback
 from pathlib import Path
@@ -20,12 +19,6 @@ from pipeline.dag import EVAL, REFERENCE, TRAIN
 from pipeline.store import Store
 
 
-def _summary(returns: list[float]) -> dict[str, Any]:
-    mean = sum(returns) / len(returns)
-    return {"returns": returns, "mean": mean,
-            "std": math.sqrt(sum((r - mean) ** 2 for r in returns) / len(returns))}
-
-
 def execute(job: dict[str, Any], should_stop: Callable[[], bool] | None = None) -> bool:
     """Run a job; True when its output is complete, False when it stopped early (to be resumed).
     Failures are recorded in the stage's status and re-raised."""
@@ -35,7 +28,7 @@ def execute(job: dict[str, Any], should_stop: Callable[[], bool] | None = None) 
         if kind == TRAIN:
             from tia.train import train
 
-            config = {**payload["config"], "threads": job.get("threads", 0), "device": job.get("device", "cpu")}
+            config = {**payload["config"], "threads": job.get("threads", 0), "device": job.get("device", "auto")}
             store.run_dir(key).mkdir(parents=True, exist_ok=True)
             store.write_status(key, state="running", kind=kind)
             finished = train(config, store.run_dir(key), progress=False, should_stop=should_stop)
@@ -48,17 +41,17 @@ def execute(job: dict[str, Any], should_stop: Callable[[], bool] | None = None) 
                 import torch
 
                 torch.set_num_threads(job["threads"])
-            returns = evaluate(store.run_dir(payload["run"]), payload["env"], payload["episodes"], payload["seed"],
-                               job.get("device", "cpu"))
+            result = evaluate(store.run_dir(payload["run"]), payload["env"], payload["episodes"],
+                              payload["episode_seed"], job.get("device", "auto"), payload["env_seed"])
         elif kind == REFERENCE:
             from tia.config import env_from_dict
             from tia.evaluate import evaluate_policy
 
-            returns = evaluate_policy(payload["policy"], env_from_dict(payload["env"]), payload["episodes"],
-                                      payload["seed"])
+            result = evaluate_policy(payload["policy"], env_from_dict(payload["env"]), payload["episodes"],
+                                     payload["episode_seed"], payload["env_seed"])
         else:
             raise ValueError(f"unknown job kind '{kind}'")
-        atomic_write_json(store.eval_path(key), {**payload, **_summary(returns), "kind": kind})
+        atomic_write_json(store.eval_path(key), {**payload, **result.summary(), "kind": kind})
         return True
     except BaseException as error:
         if not isinstance(error, KeyboardInterrupt):

@@ -1,5 +1,6 @@
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -7,10 +8,11 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 
 from tests.conftest import TINY, tiny_config
 from tia.config import ConfigError
-from tia.rundir import read_metrics
+from tia.rundir import RunDirError, read_metrics
 from tia.train import main, train
 
 
@@ -76,12 +78,120 @@ def test_interrupted_and_resumed_equals_uninterrupted(tmp_path):
     assert [s["finished"] for s in sessions] == [False, True]
 
 
+def tree(path):
+    return {str(p.relative_to(path)): p.stat().st_mtime_ns for p in path.rglob("*") if p.is_file()}
+
+
 def test_a_run_dir_holding_another_run_is_refused(tmp_path):
     train(tiny_config(), tmp_path / "run", progress=False, should_stop=lambda: True)
     with pytest.raises(ConfigError, match="holds a different run .'seed' is 0 there, 1 here"):
         train(tiny_config("seed=1"), tmp_path / "run", progress=False)
     # Execution settings are not part of a run's identity.
     assert train(tiny_config("threads=2"), tmp_path / "run", progress=False)
+
+
+def test_a_finished_run_dir_refuses_another_config_and_names_the_key(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main([*TINY, "method=tia", f"run_dir={run}"]) == 0
+    before = tree(run)
+    assert main([*TINY, "method=dreamer", "seed=5", f"run_dir={run}"]) == 2
+    assert "holds a different run ('method.name' is 'tia' there, 'dreamer' here)" in capsys.readouterr().err
+    assert main([*TINY, "method=tia", "seed=5", f"run_dir={run}"]) == 2
+    assert "('seed' is 0 there, 5 here)" in capsys.readouterr().err
+    assert main([*TINY, "method=tia", f"run_dir={run}"]) == 0
+    assert f"already finished: {run}" in capsys.readouterr().err
+    assert tree(run) == before
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "notes.txt").write_text("mine")
+    assert main([*TINY, f"run_dir={tmp_path / 'other'}"]) == 2
+    assert "is not empty and holds no config.yaml" in capsys.readouterr().err
+
+
+def test_a_partial_run_says_where_it_resumes(tmp_path, capsys):
+    calls = iter(range(100))
+    train(tiny_config(), tmp_path / "run", progress=False, should_stop=lambda: next(calls) >= 2)
+    capsys.readouterr()
+    train(tiny_config(), tmp_path / "run", progress=False)
+    assert re.search(r"resuming from env step 500 \(checkpoint of \d{4}-\d\d-\d\d \d\d:\d\d:\d\d\)",
+                     capsys.readouterr().err)
+
+
+def test_a_damaged_latest_checkpoint_resumes_from_the_previous_one(tmp_path, capsys):
+    overrides = ("method=tia", "budget.checkpoint_every=250")
+    train(tiny_config(*overrides), tmp_path / "full", progress=False)
+    calls = iter(range(100))
+    run = tmp_path / "run"
+    train(tiny_config(*overrides), run, progress=False, should_stop=lambda: next(calls) >= 2)
+    latest = run / "checkpoints" / "latest.pt"
+    latest.write_bytes(latest.read_bytes()[:1000])  # a copy cut short
+    capsys.readouterr()
+    assert train(tiny_config(*overrides), run, progress=False)
+    err = capsys.readouterr().err
+    assert f"warning: {latest} cannot be read; resuming from {run / 'checkpoints' / 'previous.pt'}" in err
+    assert "resuming from env step 500" in err  # the checkpoint the stop rotated into previous.pt
+    assert deterministic(read_metrics(tmp_path / "full")) == deterministic(read_metrics(run))
+
+
+def test_unreadable_checkpoints_and_config_are_named_with_what_to_do(tmp_path, capsys):
+    run = tmp_path / "run"
+    train(tiny_config(), run, progress=False, should_stop=lambda: True)
+    (run / "checkpoints" / "latest.pt").write_bytes(b"not a checkpoint")
+    assert main([*TINY, f"run_dir={run}"]) == 2
+    err = capsys.readouterr().err
+    assert f"{run / 'checkpoints' / 'latest.pt'} cannot be read" in err
+    assert f"To recover: delete {run / 'checkpoints'} to train the run again from the start" in err
+    (run / "config.yaml").write_text("method: [unclosed")
+    assert main([*TINY, f"run_dir={run}"]) == 2
+    assert f"{run / 'config.yaml'} is damaged (not a YAML mapping)" in capsys.readouterr().err
+
+
+def test_damaged_metrics_of_a_finished_run_are_named_and_repaired(tmp_path, capsys):
+    run = tmp_path / "run"
+    train(tiny_config(), run, progress=False)
+    good = (run / "metrics.jsonl").read_text()
+    (run / "metrics.jsonl").write_text(good[:-40])  # the last line cut short
+    with pytest.raises(RunDirError, match=r"metrics.jsonl line \d+ is damaged .*rerun `python -m tia.train run_dir="):
+        read_metrics(run)
+    assert read_metrics(run, strict=False) == [json.loads(line) for line in good.splitlines()[:-1]]
+    assert train(tiny_config(), run, progress=False)
+    assert f"repaired {run / 'metrics.jsonl'}" in capsys.readouterr().err
+    assert (run / "metrics.jsonl").read_text() == good
+
+
+def test_a_full_disk_fails_cleanly_and_the_rerun_resumes(tmp_path, monkeypatch, capsys):
+    import errno
+
+    import tia.rundir
+
+    train(tiny_config(), tmp_path / "full", progress=False)
+    run = tmp_path / "run"
+    real_fsync, calls = os.fsync, iter(range(10_000))
+
+    def fsync(fd):
+        if next(calls) == 12:  # a few files into the run
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_fsync(fd)
+
+    monkeypatch.setattr(tia.rundir.os, "fsync", fsync)
+    assert main([*TINY, f"run_dir={run}"]) == 2
+    err = capsys.readouterr().err
+    assert "No space left on device. Nothing finished was lost" in err and "Traceback" not in err
+    assert not list(run.rglob("*.tmp"))
+    monkeypatch.setattr(tia.rundir.os, "fsync", real_fsync)
+    assert main([*TINY, f"run_dir={run}"]) == 0
+    assert deterministic(read_metrics(tmp_path / "full")) == deterministic(read_metrics(run))
+
+
+def test_hydra_habits_are_supported_or_refused_with_what_to_do(tmp_path, capsys):
+    assert main([*TINY, "method=tia", "--cfg", "job"]) == 0
+    printed = yaml.safe_load(capsys.readouterr().out)
+    assert printed["method"]["name"] == "tia" and printed["budget"]["steps"] == 750
+    for args in (["-m", "method=tia"], ["--multirun"], ["method=tia,dreamer"]):
+        assert main([*TINY, *args, f"run_dir={tmp_path / 'x'}"]) == 2
+        assert "configs/experiment/<name>.yaml" in capsys.readouterr().err
+    assert main([*TINY, "--cfg", "hydra"]) == 2
+    assert "'--cfg' takes 'job' here" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
 
 
 def test_cli_reports_bad_keys_and_values_before_any_work(tmp_path, capsys):

@@ -12,6 +12,7 @@ one agent step is ``env.action_repeat`` env steps.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 import re
 import types
@@ -152,6 +153,28 @@ class BudgetConfig:
     media_every: int  # env steps between reconstruction dumps (0: only at the end)
 
 
+def next_threshold(threshold: int, step: int, every: int) -> int:
+    """The first threshold of the schedule threshold + k * every that lies beyond ``step``."""
+    return threshold + every * (1 + (step - threshold) // every)
+
+
+def planned_updates(budget: BudgetConfig, action_repeat: int, time_limit: int) -> int:
+    """Updates a run of this budget makes: ``pretrain`` at the first collected step past the prefill,
+    then ``train_steps`` each time the env-step count reaches the next ``train_every`` threshold, up
+    to the end of the episode in which ``steps`` is reached (the schedule of :mod:`tia.train`)."""
+    last = -(-budget.steps // time_limit) * time_limit
+    step = (budget.prefill // action_repeat + 1) * action_repeat
+    if step > last:
+        return 0
+    updates, threshold = budget.pretrain, budget.prefill
+    while True:
+        threshold = next_threshold(threshold, step, budget.train_every)
+        step = -(-threshold // action_repeat) * action_repeat  # the first agent step at or past it
+        if step > last:
+            return updates
+        updates += budget.train_steps
+
+
 @dataclass(kw_only=True)
 class Config:
     """One run: what to train, on what, for how long, with which seed."""
@@ -204,10 +227,15 @@ def _check_value(value: Any, annotation: Any, key: str) -> Any:
     raise TypeError(f"unsupported annotation {annotation!r} for '{key}'")
 
 
+@functools.lru_cache(maxsize=None)
+def _type_hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
 def _build(cls: type, values: dict[str, Any], prefix: str) -> Any:
     if not isinstance(values, dict):
         raise ConfigError(f"'{prefix.rstrip('.')}' must be a mapping, got {values!r}")
-    hints = typing.get_type_hints(cls)
+    hints = _type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls)]
     unknown = sorted(set(values) - set(names))
     if unknown:
@@ -317,12 +345,22 @@ def to_dict(config: Config) -> dict[str, Any]:
     return dataclasses.asdict(config)
 
 
-def identity(config: Config) -> dict[str, Any]:
-    """The part of a config that determines a run's results (no paths, no execution settings)."""
-    values = to_dict(config)
-    for key in EXECUTION_KEYS:
-        values.pop(key)
-    return values
+def identity(config: Config | dict[str, Any]) -> dict[str, Any]:
+    """The part of a config that determines a run's results (no paths, no execution settings). A
+    plain mapping is taken as it is, unvalidated (a config.yaml written by an older learner)."""
+    values = to_dict(config) if isinstance(config, Config) else config
+    return {key: value for key, value in values.items() if key not in EXECUTION_KEYS}
+
+
+def first_difference(a: Any, b: Any, prefix: str = "") -> tuple[str, Any, Any] | None:
+    """(dotted key, value in a, value in b) of the first key where two nested mappings differ, a
+    section's ``name`` first (another method explains the rest), then in sorted order; None when equal."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b), key=lambda k: (k != "name", k)):
+            if a.get(key) != b.get(key):
+                return first_difference(a.get(key), b.get(key), f"{prefix}{key}.")
+        return None
+    return (prefix.rstrip("."), a, b) if a != b else None
 
 
 # ---- composition from configs/ -------------------------------------------------------------------
@@ -334,11 +372,90 @@ def config_dir() -> Path:
     return path
 
 
+class _ComposeCache:
+    """Composed configs on disk, keyed by the bytes of every file under ``configs/`` and the overrides.
+
+    Hydra takes ~0.1 s per composition and an experiment needs one per cell, so commands that train
+    nothing (``pipeline list``, ``status``, ``--dry-run``) would spend seconds composing. Any edit
+    under ``configs/`` changes the key, so an entry can never be stale. ``$TIA_CACHE_DIR`` (default
+    ``~/.cache/tia-repro``) holds one JSON file per state of ``configs/``; an unwritable cache is skipped.
+    """
+
+    def __init__(self) -> None:
+        self._entries: dict[str, Any] = {}
+        self._path: Path | None = None
+        self._dirty = False
+        self._stamp: tuple = ()
+        self._digest = ""
+
+    @staticmethod
+    def _folder() -> Path:
+        default = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "tia-repro"
+        return Path(os.environ.get("TIA_CACHE_DIR", default))
+
+    def _open(self) -> None:
+        import hashlib
+        import json
+
+        import importlib.metadata
+
+        root = config_dir()
+        digest = hashlib.sha256(importlib.metadata.version("hydra-core").encode())
+        for path in sorted(p for p in root.rglob("*") if p.is_file()):
+            digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes() + b"\0")
+        path = self._folder() / f"compose-{digest.hexdigest()[:20]}.json"
+        if path != self._path:
+            self._path, self._dirty = path, False
+            try:
+                self._entries = json.loads(path.read_text())
+            except (OSError, ValueError):
+                self._entries = {}
+
+    def get(self, key: str) -> Any:
+        self._open()
+        return self._entries.get(key)
+
+    def put(self, key: str, value: Any) -> None:
+        self._entries[key] = value
+        if not self._dirty:
+            self._dirty = True
+            import atexit
+
+            atexit.register(self.save)
+
+    def save(self) -> None:
+        if not self._dirty or self._path is None:
+            return
+        from tia.rundir import atomic_write_json
+
+        try:
+            atomic_write_json(self._path, self._entries)
+        except OSError:
+            pass  # a cache, not a result
+        self._dirty = False
+
+
+_COMPOSE_CACHE = _ComposeCache()
+
+
 def compose(overrides: list[str] | tuple[str, ...] = (), config_name: str = "train") -> dict[str, Any]:
-    """Resolved mapping for ``configs/<config_name>.yaml`` with Hydra ``key=value`` overrides applied.
+    """Resolved mapping for ``configs/<config_name>.yaml`` with Hydra ``key=value`` overrides applied
+    (memoised on disk, see :class:`_ComposeCache`).
 
     Raises :class:`ConfigError` naming the bad key or option and the valid choices.
     """
+    import copy
+    import json
+
+    key = json.dumps([config_name, list(overrides)])
+    cached = _COMPOSE_CACHE.get(key)
+    if cached is None:
+        cached = _compose(list(overrides), config_name)
+        _COMPOSE_CACHE.put(key, cached)
+    return copy.deepcopy(cached)
+
+
+def _compose(overrides: list[str], config_name: str) -> dict[str, Any]:
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
@@ -385,6 +502,56 @@ def _explain_missing_option(message: str) -> str:
         return (f"unknown {group} preset '{option}'; valid choices: "
                 f"{', '.join(options.group(1).split())} (files under configs/{group}/)")
     return f"no config '{missing.group(1)}' under configs/"
+
+
+SWEEP_HINT = ("a command trains or evaluates one config; for several values (methods, seeds, lambdas), write them "
+              "in an experiment file (configs/experiment/<name>.yaml, keys grid or cells) and run "
+              "`python -m pipeline run <name>`")
+
+
+def is_sweep(override: str) -> bool:
+    """Whether a ``key=value`` is a Hydra sweep: a comma outside brackets and quotes (``method=tia,dreamer``)."""
+    depth, quote = 0, ""
+    for char in override.partition("=")[2]:
+        if quote:
+            quote = "" if char == quote else quote
+        elif char in "'\"":
+            quote = char
+        elif char in "[{(":
+            depth += 1
+        elif char in "]})":
+            depth -= 1
+        elif char == "," and depth == 0:
+            return True
+    return False
+
+
+def check_not_sweep(override: str) -> None:
+    if is_sweep(override):
+        raise ConfigError(f"'{override}' is a sweep: {SWEEP_HINT}")
+
+
+def hydra_flags(args: list[str], command: str) -> tuple[list[str], bool]:
+    """Hydra's command-line habits on a single-run command: ``--cfg job`` (print the resolved config
+    and exit) is supported; ``-m``/``--multirun`` and comma sweeps are refused with what to do instead.
+    Returns the remaining ``key=value`` overrides and whether ``--cfg job`` was given."""
+    overrides, show = [], False
+    rest = list(args)
+    while rest:
+        arg = rest.pop(0)
+        if arg in ("--cfg", "-c") or arg.startswith("--cfg="):
+            value = arg.partition("=")[2] if "=" in arg else (rest.pop(0) if rest else None)
+            if value != "job":
+                raise ConfigError(f"'{arg}' takes 'job' here (print the resolved config), got {value!r}")
+            show = True
+        elif arg in ("-m", "--multirun"):
+            raise ConfigError(f"{command} has no '{arg}': {SWEEP_HINT}")
+        elif arg.startswith("-"):
+            raise ConfigError(f"unknown flag '{arg}'; {command} takes key=value overrides, --cfg job and --help")
+        else:
+            check_not_sweep(arg)
+            overrides.append(arg)
+    return overrides, show
 
 
 def load(overrides: list[str] | tuple[str, ...] = ()) -> Config:

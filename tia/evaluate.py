@@ -1,13 +1,18 @@
 """Evaluate a trained run, or a scripted policy, on an env (in-domain or transfer).
 
-    python -m tia.evaluate run_dir=<dir> [env.distractors=3 ...] [episodes=10] [seed=0]
-    python -m tia.evaluate policy=servo|random env=manyworld [env.distractors=3 ...] [episodes=10] [seed=0]
+    python -m tia.evaluate run_dir=<dir> [env.distractors=3 ...] [episodes=10] [episode_seed=0] [env_seed=<n>]
+    python -m tia.evaluate policy=servo|random env=manyworld [env.distractors=3 ...] [episodes=10] [episode_seed=0]
 
 A trained run is evaluated with its deterministic policy (the actor's sample-based mode, no noise)
 and its last checkpoint; ``env.*`` keys change the run's own env config (e.g. more distractors), so
 the agent is untouched. The returns are printed and, for a run, written to
-``<run_dir>/evals/<env name>-<hash>.json``. Episode k of seed s starts from the same state for every
-policy, so agent, random and servo rows of a table see the same episodes.
+``<run_dir>/evals/<env name>-<hash>.json``.
+
+Two seeds, two questions. ``env_seed`` says which env is built: its construction-time draws (which
+videos of a folder a video background plays, and in which order); it defaults to the run's own seed,
+so an in-domain evaluation plays the videos the run was trained on. ``episode_seed`` says which
+episodes are played: episode k of episode seed s starts from the same state for every policy, so
+agent, random and servo rows of a table see the same episodes.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import dataclasses
 import hashlib
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,14 +30,25 @@ import torch
 import yaml
 
 from tia.agents.agent import Agent
-from tia.config import Config, ConfigError, EnvConfig, compose, from_dict, to_dict
+from tia.config import Config, ConfigError, EnvConfig, compose, from_dict, hydra_flags, to_dict
 from tia.envs import make_env
 from tia.envs.policies import SCRIPTED_POLICIES, Policy
-from tia.rollout import AgentPolicy, derive_seed, episode_return, run_episode
-from tia.rundir import CHECKPOINT, atomic_write_json, is_done, read_config
+from tia.rollout import EVALUATION_EPISODES, AgentPolicy, derive_seed, episode_return, run_episode
+from tia.rundir import RunDirError, atomic_write_json, is_done, load_checkpoint, os_error_message, read_config
 from tia.train import select_device
 
-EVALUATION_EPISODES = 4  # seed stream of tia.evaluate (apart from a run's own training/eval streams)
+
+@dataclass(frozen=True)
+class Returns:
+    """The outcome of one evaluation: per-episode returns, and what the env played."""
+
+    returns: list[float]
+    env_info: dict[str, Any]  # the env's provenance, e.g. the videos of a video background
+
+    def summary(self) -> dict[str, Any]:
+        """Returns with their mean and population std over the episodes (the evaluation JSON)."""
+        return {"returns": self.returns, "mean": float(np.mean(self.returns)), "std": float(np.std(self.returns)),
+                "episodes": len(self.returns), "env_info": self.env_info}
 
 
 def _with_env(config: Config, env_overrides: dict[str, Any]) -> Config:
@@ -40,66 +57,85 @@ def _with_env(config: Config, env_overrides: dict[str, Any]) -> Config:
     return from_dict(values)
 
 
-def run_policy(policy: Policy, env_config: EnvConfig, episodes: int, seed: int) -> list[float]:
-    env = make_env(env_config, seed)
+def _check_counts(episodes: int, episode_seed: int, env_seed: int | None) -> None:
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ConfigError(f"'episodes' must be a positive integer, got {episodes!r}")
+    for key, value in (("episode_seed", episode_seed), ("env_seed", env_seed)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
+            raise ConfigError(f"'{key}' must be a non-negative integer, got {value!r}")
+
+
+def run_policy(policy: Policy, env_config: EnvConfig, episodes: int, episode_seed: int, env_seed: int) -> Returns:
+    """``episodes`` episodes of ``policy`` on the env built from ``env_config`` with ``env_seed``."""
+    env = make_env(env_config, env_seed)
     try:
-        return [episode_return(run_episode(env, policy, derive_seed(seed, EVALUATION_EPISODES, k)))
-                for k in range(episodes)]
+        returns = [episode_return(run_episode(env, policy, derive_seed(episode_seed, EVALUATION_EPISODES, k)))
+                   for k in range(episodes)]
+        return Returns(returns, getattr(env.unwrapped, "provenance", dict)())
     finally:
         env.close()
 
 
 def load_agent(run_dir: str | Path, config: Config, device: str = "cpu") -> Agent:
-    path = Path(run_dir) / CHECKPOINT
-    if not path.exists():
-        raise FileNotFoundError(f"{path} does not exist: the run has not checkpointed yet")
+    """The run's agent with the weights of its last checkpoint, on ``device``."""
+    loaded = load_checkpoint(run_dir, fallback=False)
+    if loaded is None:
+        raise FileNotFoundError(f"{Path(run_dir) / 'checkpoints'} holds no checkpoint: the run has not saved one yet")
     env = make_env(config.env)
     agent = Agent(config, env.observation_space.shape, env.action_space.shape[0])
     env.close()
-    state = torch.load(path, map_location=device, weights_only=False)
-    agent.load_state_dict(state["agent"]["modules"])
+    agent.load_state_dict(loaded[0]["agent"]["modules"])
     return agent.to(device)
 
 
-def evaluate(run_dir: str | Path, env: dict[str, Any] | None = None, episodes: int = 10, seed: int = 0,
-             device: str = "cpu") -> list[float]:
-    """Per-episode returns of the run's deterministic policy on its env with ``env`` keys replaced."""
+def evaluate(run_dir: str | Path, env: dict[str, Any] | None = None, episodes: int = 10, episode_seed: int = 0,
+             device: str = "auto", env_seed: int | None = None) -> Returns:
+    """The run's deterministic policy on its env with ``env`` keys replaced. ``env_seed`` (default:
+    the run's seed) builds the env, ``episode_seed`` draws the episodes (see the module docstring)."""
+    _check_counts(episodes, episode_seed, env_seed)
     config = _with_env(from_dict(read_config(run_dir)), env or {})
     agent = load_agent(run_dir, config, str(select_device(device)))
-    torch.manual_seed(derive_seed(seed, EVALUATION_EPISODES))  # the mode is picked among actor samples
-    return run_policy(AgentPolicy(agent, explore=False), config.env, episodes, seed)
+    torch.manual_seed(derive_seed(episode_seed, EVALUATION_EPISODES))  # the mode is picked among actor samples
+    return run_policy(AgentPolicy(agent, explore=False), config.env, episodes, episode_seed,
+                      config.seed if env_seed is None else env_seed)
 
 
-def evaluate_policy(policy: str, env: EnvConfig, episodes: int = 10, seed: int = 0) -> list[float]:
-    """Per-episode returns of a scripted policy ("random" or "servo")."""
+def evaluate_policy(policy: str, env: EnvConfig, episodes: int = 10, episode_seed: int = 0,
+                    env_seed: int | None = None) -> Returns:
+    """A scripted policy ("random" or "servo"); the env is built with ``env_seed`` (default: ``episode_seed``)."""
     if policy not in SCRIPTED_POLICIES:
         raise ConfigError(f"unknown policy '{policy}'; valid choices: {', '.join(SCRIPTED_POLICIES)}")
-    return run_policy(SCRIPTED_POLICIES[policy](), env, episodes, seed)
+    _check_counts(episodes, episode_seed, env_seed)
+    return run_policy(SCRIPTED_POLICIES[policy](), env, episodes, episode_seed,
+                      episode_seed if env_seed is None else env_seed)
 
 
-def summary(returns: list[float]) -> dict[str, Any]:
-    return {"returns": returns, "mean": float(np.mean(returns)), "std": float(np.std(returns)),
-            "episodes": len(returns)}
-
-
-def eval_file(run_dir: str | Path, env: EnvConfig, episodes: int, seed: int) -> Path:
+def eval_file(run_dir: str | Path, env: EnvConfig, episodes: int, episode_seed: int, env_seed: int) -> Path:
     """Where an evaluation of a run is stored: named by env and a hash of what determines it."""
-    key = json.dumps({"env": dataclasses.asdict(env), "episodes": episodes, "seed": seed}, sort_keys=True)
+    key = json.dumps({"env": dataclasses.asdict(env), "episodes": episodes, "episode_seed": episode_seed,
+                      "env_seed": env_seed}, sort_keys=True)
     return Path(run_dir) / "evals" / f"{env.name}-{hashlib.sha256(key.encode()).hexdigest()[:12]}.json"
 
 
 # ---- command line --------------------------------------------------------------------------------
-OPTIONS = ("run_dir", "policy", "env", "episodes", "seed", "device")
+OPTIONS = ("run_dir", "policy", "env", "episodes", "episode_seed", "env_seed", "device")
+INTEGER_OPTIONS = ("episodes", "episode_seed", "env_seed")
 
 
-def _parse(args: list[str]) -> tuple[dict[str, str], dict[str, Any]]:
-    options, env_overrides = {}, {}
+def _parse(args: list[str]) -> tuple[dict[str, Any], dict[str, Any]]:
+    options: dict[str, Any] = {}
+    env_overrides: dict[str, Any] = {}
     for arg in args:
         key, sep, value = arg.partition("=")
         if not sep:
             raise ConfigError(f"expected key=value, got '{arg}'")
         if key.startswith("env."):
             env_overrides[key[4:]] = yaml.safe_load(value)
+        elif key in INTEGER_OPTIONS:
+            try:
+                options[key] = int(value)
+            except ValueError:
+                raise ConfigError(f"'{key}' must be an integer, got {value!r}") from None
         elif key in OPTIONS:
             options[key] = value
         else:
@@ -115,8 +151,11 @@ def main(argv: list[str] | None = None) -> int:
         print(__doc__)
         return 0
     try:
+        args, _ = hydra_flags(args, "python -m tia.evaluate")
         options, env_overrides = _parse(args)
-        episodes, seed = int(options.get("episodes", 10)), int(options.get("seed", 0))
+        episodes, episode_seed = options.get("episodes", 10), options.get("episode_seed", 0)
+        env_seed = options.get("env_seed")
+        _check_counts(episodes, episode_seed, env_seed)
         if "run_dir" in options:
             run_dir = options["run_dir"]
             if "env" in options:
@@ -124,21 +163,27 @@ def main(argv: list[str] | None = None) -> int:
             config = _with_env(from_dict(read_config(run_dir)), env_overrides)
             if not is_done(run_dir):
                 print(f"warning: {run_dir} is not finished; evaluating its last checkpoint", file=sys.stderr)
-            returns = evaluate(run_dir, env_overrides, episodes, seed, options.get("device", "cpu"))
-            path = eval_file(run_dir, config.env, episodes, seed)
-            atomic_write_json(path, {"env": dataclasses.asdict(config.env), "seed": seed, **summary(returns)})
+            result = evaluate(run_dir, env_overrides, episodes, episode_seed, options.get("device", "auto"),
+                              env_seed)
+            path = eval_file(run_dir, config.env, episodes, episode_seed,
+                             config.seed if env_seed is None else env_seed)
+            atomic_write_json(path, {"env": dataclasses.asdict(config.env), "episode_seed": episode_seed,
+                                     "env_seed": config.seed if env_seed is None else env_seed, **result.summary()})
             print(f"wrote {path}", file=sys.stderr)
         else:
             values = compose([f"env={options.get('env', 'manyworld')}"])
             values["env"].update(env_overrides)
             env_config = from_dict(values).env
-            returns = evaluate_policy(options["policy"], env_config, episodes, seed)
-    except (ConfigError, FileNotFoundError, ValueError) as error:
+            result = evaluate_policy(options["policy"], env_config, episodes, episode_seed, env_seed)
+    except (ConfigError, RunDirError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    result = summary(returns)
-    print(f"return {result['mean']:.1f} +/- {result['std']:.1f} over {len(returns)} episodes: "
-          + " ".join(f"{r:.1f}" for r in returns))
+    except OSError as error:
+        print(f"error: {os_error_message(error)}", file=sys.stderr)
+        return 2
+    summary = result.summary()
+    print(f"return {summary['mean']:.1f} +/- {summary['std']:.1f} (std over episodes) over {summary['episodes']} "
+          "episodes: " + " ".join(f"{r:.1f}" for r in result.returns))
     return 0
 
 

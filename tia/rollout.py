@@ -10,8 +10,8 @@ import numpy as np
 from tia.agents.agent import Agent
 from tia.envs.policies import Policy
 
-#: Independent seed streams derived from a run's seed.
-TRAIN_EPISODES, EVAL_EPISODES, MEDIA_BATCHES, REPLAY_SAMPLING = 0, 1, 2, 3
+#: Independent seed streams: four derived from a run's seed, one from an evaluation's episode seed.
+TRAIN_EPISODES, EVAL_EPISODES, MEDIA_BATCHES, REPLAY_SAMPLING, EVALUATION_EPISODES = 0, 1, 2, 3, 4
 
 
 def derive_seed(seed: int, stream: int, *index: int) -> int:

@@ -22,10 +22,12 @@ from typing import Any, Callable
 
 import numpy as np
 import torch
+import yaml
 
 from tia.agents.agent import Agent, preprocess_obs
 from tia.agents.world_model import Batch
-from tia.config import Config, ConfigError, from_dict, identity, load, to_dict
+from tia.config import (Config, ConfigError, first_difference, from_dict, hydra_flags, identity, load, next_threshold,
+                        to_dict)
 from tia.envs import make_env
 from tia.envs.policies import RandomPolicy
 from tia.media import write_reconstructions
@@ -33,8 +35,9 @@ from tia.provenance import Provenance
 from tia.replay import Replay
 from tia.rollout import (EVAL_EPISODES, MEDIA_BATCHES, REPLAY_SAMPLING, TRAIN_EPISODES, AgentPolicy, derive_seed,
                          episode_return, run_episode)
-from tia.rundir import (CHECKPOINT, CONFIG, DONE, atomic_torch_save, atomic_write_json, is_done, read_config,
-                        write_metrics, write_yaml)
+from tia.rundir import (CHECKPOINT, CONFIG, DONE, METRICS, RunDirError, atomic_write_json, is_done, load_checkpoint,
+                        os_error_message, read_config, read_metrics, save_checkpoint, saved_at, write_metrics,
+                        write_yaml)
 
 
 @dataclass
@@ -60,11 +63,6 @@ class LoopState:
     metrics: list[dict[str, Any]] = field(default_factory=list)  # every metrics line so far
 
 
-def _after(threshold: int, step: int, every: int) -> int:
-    """The first threshold of the schedule threshold + k * every that lies beyond ``step``."""
-    return threshold + every * (1 + (step - threshold) // every)
-
-
 def select_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
@@ -78,24 +76,17 @@ def to_batch(arrays: dict[str, np.ndarray], device: torch.device) -> Batch:
                  reward=torch.as_tensor(arrays["reward"], device=device))
 
 
-def _prepare_run_dir(run_dir: Path, config: Config) -> None:
-    """Write config.yaml, or check that the one there describes the same run."""
-    path = run_dir / CONFIG
-    if path.exists():
-        existing = identity(from_dict(read_config(run_dir)))
-        wanted = identity(config)
-        if existing != wanted:
-            diff = _first_difference(existing, wanted)
-            raise ConfigError(f"{run_dir} holds a different run ({diff}); use another run_dir or delete it")
-    write_yaml(path, to_dict(config))
-
-
-def _first_difference(a: Any, b: Any, prefix: str = "") -> str:
-    if isinstance(a, dict) and isinstance(b, dict):
-        for key in sorted(set(a) | set(b)):
-            if a.get(key) != b.get(key):
-                return _first_difference(a.get(key), b.get(key), f"{prefix}{key}.")
-    return f"'{prefix.rstrip('.')}' is {a!r} there, {b!r} here"
+def check_run_dir(run_dir: Path, config: Config) -> None:
+    """Refuse a run directory that holds another run (finished or not) or is not a run directory."""
+    if (run_dir / CONFIG).exists():
+        diff = first_difference(identity(read_config(run_dir)), identity(config))
+        if diff:
+            key, there, here = diff
+            raise ConfigError(f"{run_dir} holds a different run ('{key}' is {there!r} there, {here!r} here); "
+                              "use another run_dir, or delete it to start over")
+    elif run_dir.is_dir() and any(run_dir.iterdir()):
+        raise ConfigError(f"{run_dir} is not empty and holds no {CONFIG}: it is not a run directory; "
+                          "use a new or empty folder")
 
 
 class Trainer:
@@ -107,6 +98,7 @@ class Trainer:
         if config.threads:
             torch.set_num_threads(config.threads)
         self.device = select_device(config.device)
+        print(f"device: {self.device}", file=sys.stderr)
         torch.manual_seed(config.seed)
         # Same construction seed: in-domain evaluation sees the training env's video set.
         self.env, self.eval_env = make_env(config.env, config.seed), make_env(config.env, config.seed)
@@ -132,26 +124,29 @@ class Trainer:
 
     # ---- checkpoints ---------------------------------------------------------------------------
     def _restore(self) -> None:
-        path = self.run_dir / CHECKPOINT
-        if not path.exists():
+        loaded = load_checkpoint(self.run_dir, fallback=True)
+        if loaded is None:
             self.replay.restore(0)  # a crash before the first checkpoint: start over
             return
-        state = torch.load(path, map_location=self.device, weights_only=False)
+        state, path = loaded
+        if path != self.run_dir / CHECKPOINT:
+            print(f"warning: {self.run_dir / CHECKPOINT} cannot be read; resuming from {path}", file=sys.stderr)
         self.agent.load_training_state(state["agent"])
         self.loop = LoopState(**state["loop"])
         torch.set_rng_state(state["rng"]["torch"])
-        if state["rng"].get("cuda") is not None and torch.cuda.is_available():
-            torch.cuda.set_rng_state_all(state["rng"]["cuda"])
+        if state["rng"].get("cuda") is not None and self.device.type == "cuda":
+            torch.cuda.set_rng_state(state["rng"]["cuda"], self.device)
         self.sampler.bit_generator.state = state["rng"]["sampler"]
         self.replay.restore(self.loop.episodes)
         write_metrics(self.run_dir, self.loop.metrics)  # drop lines logged after the checkpoint
+        print(f"resuming from env step {self.loop.env_steps:,} (checkpoint of {saved_at(path)})", file=sys.stderr)
 
     def checkpoint(self) -> None:
         self._account_time()
-        rng = {"torch": torch.get_rng_state(), "sampler": self.sampler.bit_generator.state,
-               "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None}
-        atomic_torch_save(self.run_dir / CHECKPOINT, {"agent": self.agent.training_state(),
-                                                      "loop": dataclasses.asdict(self.loop), "rng": rng})
+        cuda = torch.cuda.get_rng_state(self.device) if self.device.type == "cuda" else None
+        rng = {"torch": torch.get_rng_state(), "sampler": self.sampler.bit_generator.state, "cuda": cuda}
+        save_checkpoint(self.run_dir, {"agent": self.agent.training_state(), "loop": dataclasses.asdict(self.loop),
+                                       "rng": rng})
 
     def _account_time(self) -> None:
         now = time.perf_counter()
@@ -166,7 +161,7 @@ class Trainer:
             updates = budget.train_steps if loop.pretrained else budget.pretrain
             self.train_phase(updates)
             loop.pretrained = True
-            loop.next_train = _after(loop.next_train, loop.env_steps, budget.train_every)
+            loop.next_train = next_threshold(loop.next_train, loop.env_steps, budget.train_every)
             self.progress.update(loop.env_steps, self)
 
     def train_phase(self, updates: int) -> None:
@@ -249,16 +244,16 @@ class Trainer:
             self.collect_episode()
             if loop.env_steps >= loop.next_eval and loop.pretrained:
                 self.evaluate()
-                loop.next_eval = _after(loop.next_eval, loop.env_steps, budget.eval_every)
+                loop.next_eval = next_threshold(loop.next_eval, loop.env_steps, budget.eval_every)
             if loop.env_steps >= loop.next_log:
                 self.log()
-                loop.next_log = _after(loop.next_log, loop.env_steps, budget.log_every)
+                loop.next_log = next_threshold(loop.next_log, loop.env_steps, budget.log_every)
             if loop.env_steps >= loop.next_media and loop.env_steps < budget.steps:
                 self.dump_media()
-                loop.next_media = _after(loop.next_media, loop.env_steps, budget.media_every)
+                loop.next_media = next_threshold(loop.next_media, loop.env_steps, budget.media_every)
             if loop.env_steps >= loop.next_checkpoint:
                 self.checkpoint()
-                loop.next_checkpoint = _after(loop.next_checkpoint, loop.env_steps, budget.checkpoint_every)
+                loop.next_checkpoint = next_threshold(loop.next_checkpoint, loop.env_steps, budget.checkpoint_every)
         self.finish()
         return True
 
@@ -317,13 +312,30 @@ def train(config: Config | dict[str, Any], run_dir: str | Path | None = None, *,
     if run_dir is None and config.run_dir is None:
         raise ConfigError("no run_dir given (pass run_dir=<folder>)")
     run_dir = Path(run_dir if run_dir is not None else config.run_dir)
-    if is_done(run_dir):
-        return True
     config = dataclasses.replace(config, run_dir=str(run_dir))
+    check_run_dir(run_dir, config)
+    if is_done(run_dir):
+        _repair_metrics(run_dir)
+        print(f"already finished: {run_dir}", file=sys.stderr)
+        return True
     run_dir.mkdir(parents=True, exist_ok=True)
-    _prepare_run_dir(run_dir, config)
+    write_yaml(run_dir / CONFIG, to_dict(config))
     trainer = Trainer(config, run_dir, progress=sys.stderr.isatty() if progress is None else progress)
-    return trainer.run(should_stop or (lambda: False))
+    finished = trainer.run(should_stop or (lambda: False))
+    print(f"{'done' if finished else 'stopped at a checkpoint'}: {run_dir}", file=sys.stderr)
+    return finished
+
+
+def _repair_metrics(run_dir: Path) -> None:
+    """A finished run whose metrics.jsonl was damaged gets it back from its final checkpoint."""
+    try:
+        read_metrics(run_dir)
+    except RunDirError:
+        loaded = load_checkpoint(run_dir, fallback=False)
+        if loaded is None:
+            raise
+        write_metrics(run_dir, loaded[0]["loop"]["metrics"])
+        print(f"repaired {run_dir / METRICS} from {loaded[1]}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -332,12 +344,21 @@ def main(argv: list[str] | None = None) -> int:
         print(__doc__)
         return 0
     try:
+        args, show_config = hydra_flags(args, "python -m tia.train")
         config = load(args)
+        if show_config:
+            print(yaml.safe_dump(to_dict(config), sort_keys=False), end="")
+            return 0
         train(config, progress=True)
-    except ConfigError as error:
+    except (ConfigError, RunDirError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    print(f"done: {config.run_dir}", file=sys.stderr)
+    except OSError as error:
+        print(f"error: {os_error_message(error)}", file=sys.stderr)
+        return 2
+    except FloatingPointError as error:
+        print(f"error: the run diverged: {error}; it stays at its last checkpoint", file=sys.stderr)
+        return 1
     return 0
 
 

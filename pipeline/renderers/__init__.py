@@ -10,16 +10,15 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
-import pandas as pd
 import yaml
 
 from pipeline.experiments import Experiment
-from pipeline.store import Store
+from pipeline.store import PAPER_REFERENCE, Store
 
-#: The one file that holds the paper's numbers, each labelled with its place in the paper.
-PAPER_REFERENCE = Path(__file__).resolve().parents[2] / "results" / "paper_reference.yaml"
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @dataclasses.dataclass

@@ -6,20 +6,28 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
+from tia.rundir import atomic_write_bytes, atomic_write_json
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
+from pipeline.renderers import Context, register
+from pipeline.renderers.tables import METHOD_NAMES, first_evaluation_returns
 
-from tia.rundir import atomic_write_bytes, atomic_write_json  # noqa: E402
-
-from pipeline.renderers import Context, register  # noqa: E402
-from pipeline.renderers.tables import METHOD_NAMES, first_evaluation_returns  # noqa: E402
+if TYPE_CHECKING:
+    import pandas as pd
 
 COLOURS = {"tia": "tab:red", "dreamer": "tab:blue", "inverse": "tab:green"}
+
+
+def pyplot():
+    """matplotlib.pyplot on the file-only Agg backend, imported when a figure is drawn (importing it
+    costs most of a second, which commands that draw nothing should not pay)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 
 def save_figure(ctx: Context, paper_id: str, figure, provenance: dict[str, Any]) -> list[Path]:
@@ -32,7 +40,7 @@ def save_figure(ctx: Context, paper_id: str, figure, provenance: dict[str, Any])
         figure.savefig(buffer, format=suffix, dpi=150, bbox_inches="tight", metadata=metadata)
         atomic_write_bytes(out / f"{paper_id}.{suffix}", buffer.getvalue())
         paths.append(out / f"{paper_id}.{suffix}")
-    plt.close(figure)
+    pyplot().close(figure)
     atomic_write_json(out / f"{paper_id}.json", provenance)
     return paths + [out / f"{paper_id}.json"]
 
@@ -41,7 +49,7 @@ def panel_grid(panels: int, columns: int = 5) -> tuple[Any, list[Any]]:
     """A figure with one axes per panel, at most ``columns`` to a row (Fig. 10 has ten tasks)."""
     width = min(panels, columns)
     rows = -(-panels // width)
-    fig, axes = plt.subplots(rows, width, figsize=(4.2 * width, 3.2 * rows), squeeze=False)
+    fig, axes = pyplot().subplots(rows, width, figsize=(4.2 * width, 3.2 * rows), squeeze=False)
     flat = list(axes.flat)
     for ax in flat[panels:]:
         ax.set_visible(False)
@@ -73,6 +81,8 @@ def _line_keys(rows: pd.DataFrame) -> list[str]:
 
 
 def _line_label(keys: list[str], values: tuple) -> str:
+    import pandas as pd
+
     method, *conditions = values
     extra = [CONDITIONS[k].format(v) for k, v in zip(keys[1:], conditions) if not pd.isna(v)]
     return METHOD_NAMES.get(method, method) + (f" ({', '.join(extra)})" if extra else "")
@@ -178,7 +188,7 @@ def _has_finals(column: str | None = None):
 def final_bars(ctx: Context, paper_id: str, x: str, title: str, xlabel: str) -> list[Path]:
     finals = first_evaluation_returns(ctx)
     groups = list(dict.fromkeys(finals["background"].fillna("-")))
-    fig, axes = plt.subplots(1, len(groups), figsize=(4.5 * len(groups), 3.2), squeeze=False)
+    fig, axes = pyplot().subplots(1, len(groups), figsize=(4.5 * len(groups), 3.2), squeeze=False)
     provenance: dict[str, Any] = {}
     for ax, group in zip(axes[0], groups):
         part = finals[finals["background"].fillna("-") == group]
@@ -212,7 +222,7 @@ def fig7(ctx: Context) -> list[Path]:
           "final evaluations of runs with several env.num_videos values", _has_finals("num_videos"))
 def fig9b(ctx: Context) -> list[Path]:
     finals = first_evaluation_returns(ctx).sort_values(["method", "num_videos"], kind="stable")
-    fig, ax = plt.subplots(figsize=(5, 3.2))
+    fig, ax = pyplot().subplots(figsize=(5, 3.2))
     labels, data = [], []
     for (method, videos), rows in finals.groupby(["method", "num_videos"], sort=False):
         labels.append(f"{METHOD_NAMES.get(method, method)}\n{videos:.0f} videos")

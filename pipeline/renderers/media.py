@@ -5,15 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from pipeline.renderers import Context, register  # noqa: E402
-from pipeline.renderers.curves import save_figure  # noqa: E402
-from pipeline.renderers.tables import METHOD_NAMES  # noqa: E402
+from pipeline.renderers import Context, register
+from pipeline.renderers.curves import pyplot, save_figure
+from pipeline.renderers.tables import METHOD_NAMES
 
 PANELS = {"dreamer": [("observation", "observation"), ("reconstruction", "Dreamer reconstruction")],
           "tia": [("observation", "observation"), ("joint", "TIA joint"), ("task", "TIA task model"),
@@ -43,7 +39,7 @@ def reconstruction_figure(ctx: Context, paper_id: str, title: str) -> list[Path]
     chosen = _media_runs(ctx)
     rows = [(method, key, label) for method in ("dreamer", "tia") if method in chosen
             for key, label in PANELS[method]]
-    fig, axes = plt.subplots(len(rows), FRAMES, figsize=(1.3 * FRAMES, 1.35 * len(rows)), squeeze=False)
+    fig, axes = pyplot().subplots(len(rows), FRAMES, figsize=(1.3 * FRAMES, 1.35 * len(rows)), squeeze=False)
     provenance: dict[str, Any] = {}
     for r, (method, key, label) in enumerate(rows):
         run, path = chosen[method]

@@ -5,9 +5,7 @@ from __future__ import annotations
 import hashlib
 import math
 from pathlib import Path
-from typing import Any
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from tia.config import config_dir
 from tia.rundir import atomic_write_json, atomic_write_text
@@ -16,6 +14,9 @@ from pipeline import dag
 from pipeline.experiments import lambda_entries
 from pipeline.renderers import Context, register
 from pipeline.stats import mean_std, welch_t_test
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 METHOD_NAMES = {"dreamer": "Dreamer", "tia": "TIA", "inverse": "Dreamer-Inverse", "random": "Random policy",
                 "servo": "Servo policy"}

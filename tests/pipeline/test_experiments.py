@@ -40,13 +40,13 @@ def test_changing_one_value_changes_only_its_dependants(configs):
     ({"colour": 1}, [], "unknown key 'colour'; valid keys: description, outputs"),
     ({"cells": [{"method": "planet"}]}, [], "unknown method preset 'planet'; valid choices: dreamer, inverse, tia"),
     ({"cells": [{"method": "dreamer", "env.distractors": 9}]}, [], "'env.distractors' must be in 0..3"),
-    ({"outputs": ["table9"]}, [], "unknown output 'table9'; valid paper ids:"),
     ({"references": ["oracle"]}, [], "unknown reference policy 'oracle'; valid choices: random, servo"),
     ({"cells": [{"method": "dreamer", "env": "dmc", "env.background": "video",
                  "env.video_source": "/no/such/folder"}], "references": []}, [],
      "'env.video_source': video folder /no/such/folder does not exist"),
     ({}, ["seeds=[]"], "'seeds' must be a non-empty list"),
     ({}, ["agent.horizn=3"], "unknown config key 'agent.horizn'"),
+    ({}, ["method=tia,dreamer"], "'method=tia,dreamer' is a sweep: put the values in the experiment file's grid"),
 ])
 def test_bad_experiments_fail_before_any_work_with_the_valid_choices(configs, spec, overrides, message):
     name = configs("bad", {**TINY_EXPERIMENT, **spec})

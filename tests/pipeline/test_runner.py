@@ -45,24 +45,78 @@ def test_every_configured_experiment_dry_runs_on_a_fresh_machine(name, store, tm
     assert tree(tmp_path) == before
 
 
-def test_progress_counts_training_and_evaluation_steps_and_gives_an_eta(store):
-    import io
+def _train_node(key: str, cell: str = "a"):
+    from pipeline.dag import TRAIN, Node
+    from tia.config import compose
 
-    from pipeline.dag import EVAL, TRAIN, Node
+    config = compose(["budget=smoke", f"seed={len(key)}", f"agent.horizon={10 if cell == 'a' else 11}"])
+    return Node(key, TRAIN, f"train {cell} {key}", [], {"config": config}, f"train|{key}")
+
+
+def test_eta_counts_the_stages_still_to_run_from_the_measured_ones(store):
+    from pipeline.dag import EVAL, Node
+    from pipeline.progress import Estimator
+    from tia.config import from_dict, planned_updates
     from tia.rundir import write_metrics
 
-    train = Node("t", TRAIN, "train", [], {"config": {"budget": {"steps": 1000}}}, "train|a")
-    evaluation = Node("e", EVAL, "evaluate", ["t"], {"episodes": 4, "env": {"time_limit": 250}}, "eval|a")
+    first, second, third, fourth = (_train_node(k) for k in ("r", "rr", "rrr", "rrrr"))
+    other = _train_node("x", cell="b")  # another cell: scaled by planned updates from the measured ones
+    evaluation = Node("e", EVAL, "evaluate", ["r"], {"episodes": 4, "env": {"time_limit": 250}}, "eval|a")
+    nodes = {n.key: n for n in (first, second, third, fourth, other, evaluation)}
+    estimator = Estimator(nodes, store, capacity=2)
+    assert estimator.remaining(set(), {"r": time.time()}) is None  # nothing measured yet: no guess
+    budget = from_dict(first.payload["config"]).budget
+    updates = planned_updates(budget, 2, 250)
+    store.run_dir("r").mkdir(parents=True)
+    write_metrics(store.run_dir("r"), [{"env_step": 1500, "updates": updates // 2, "time/wall": 60.0}])
+    estimator.timed(evaluation, 10.0)  # 1,000 env steps of evaluation in 10 s
+    # Run r is half done after 60 s (120 s in all, 60 to go); three more runs of 120 s each (the
+    # one of the other cell scaled by its equal planned updates); the evaluation 10 s. On two jobs:
+    # (60 + 4 * 120 + 10) / 2 = 275 s, more than the longest single stage.
+    assert estimator.remaining(set(), {"r": time.time()}) == pytest.approx(275.0)
+    # Finished stages drop out: with r and the evaluation done, (4 * 120) / 2 = 240 s.
+    (store.run_dir("r") / "DONE").write_text(json.dumps({"wall_time_s": 120.0}))
+    assert estimator.remaining({"r", "e"}, {}) == pytest.approx(240.0)
+    # One job left: never less than the longest remaining stage.
+    assert estimator.remaining({"r", "e", "rr", "rrr", "x"}, {}) == pytest.approx(120.0)
+
+
+def test_planned_updates_follow_the_training_schedule(tmp_path):
+    from tests.conftest import tiny_config
+    from tia.config import planned_updates
+    from tia.train import train
+
+    for overrides in ([], ["budget.steps=1000", "budget.train_every=300", "budget.pretrain=5"]):
+        config = tiny_config(*overrides)
+        train(config, tmp_path / str(len(overrides)), progress=False)
+        done = json.loads((tmp_path / str(len(overrides)) / "DONE").read_text())
+        assert planned_updates(config.budget, config.env.action_repeat, config.env.time_limit) == done["updates"]
+
+
+def test_progress_in_a_log_names_every_stage_when_it_starts_and_ends(configs, store):
+    import io
+
+    from pipeline.progress import Progress
+
+    configs("tiny", {**TINY_EXPERIMENT, "cells": TINY_EXPERIMENT["cells"][:1], "references": []})
+    experiment = experiments.load("tiny")
     stream = io.StringIO()
-    progress = runner.Progress({"t": train, "e": evaluation}, stream, start=time.time() - 60)
-    progress.show(set(), [train], store, force=True)
-    assert "0/2 stages done | running 1 (env steps 0/1000) | 1.0 min" in stream.getvalue()
-    assert "ETA" not in stream.getvalue()  # no rate yet
-    store.run_dir("t").mkdir(parents=True)
-    write_metrics(store.run_dir("t"), [{"env_step": 500}])
-    progress.show(set(), [train], store, force=True)
-    # 500 of 2,000 env steps (1,000 training, 4 x 250 evaluation) in a minute: 3 minutes to go.
-    assert "(env steps 500/1000) | 1.0 min, ETA 3.0 min" in stream.getvalue().splitlines()[-1]
+    original = Progress.__init__
+
+    def to_stream(self, *args, **kwargs):
+        original(self, *args, **{**kwargs, "stream": stream, "interactive": False})
+
+    Progress.__init__ = to_stream
+    try:
+        runner.run(experiment, store, DebugExecutor())
+    finally:
+        Progress.__init__ = original
+    lines = stream.getvalue().splitlines()
+    titles = [node.title for node in runner.dag.build(experiment)]
+    for title in titles:
+        assert sum(line.startswith("[pipeline] start") and title in line for line in lines) == 1, title
+        assert sum(line.startswith("[pipeline] done") and title in line for line in lines) == 1, title
+    assert lines[-1].startswith(f"[pipeline] {len(titles)}/{len(titles)} stages done")
 
 
 def test_overrides_and_flags_mix_in_any_order(configs, store, capsys):
@@ -149,7 +203,7 @@ def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs,
     render(experiment, store)
     clone = Store.at(tmp_path / "clone", tmp_path / "clone_figs")
     shutil.copytree(store.experiment_dir("tiny"), clone.experiment_dir("tiny"))
-    _, missing = render(experiment, clone)
+    _, missing, _ = render(experiment, clone)
     for name in ("long.csv", "summary.csv", "sources.json"):
         assert (clone.experiment_dir("tiny") / name).read_text() == (store.experiment_dir("tiny") / name).read_text()
     table = (clone.figure_dir("tiny") / "table4.json").read_text()

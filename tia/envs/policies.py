@@ -9,7 +9,7 @@ import numpy as np
 
 
 class Policy(Protocol):
-    """What :func:`tia.evaluate.run_episodes` drives: reset at episode start, then one action per step."""
+    """What :func:`tia.rollout.run_episode` drives: reset at episode start, then one action per step."""
 
     def reset(self, env: gym.Env, seed: int) -> None: ...
 
