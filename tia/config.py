@@ -53,6 +53,8 @@ class DMCConfig:
     num_videos: int  # how many videos of the source to use (0: all); chosen with the run seed
     video_mode: Literal["buffer", "episode"]  # buffer: the original's looping frame buffer; episode: per-episode draw
     video_frames: int  # buffer length in frames (the original: 1000)
+    # reset: reset(seed) restarts the noise / the buffer's start from the seed; continuous: the original's one stream
+    background_stream: Literal["reset", "continuous"]
     mask: Literal["color", "segmentation"]  # which pixels are background: the original's colour rule, or exact
     assets: Literal["original", "stock"]  # original: the TIA code's recoloured floors/sky (needed by mask=color)
     camera: int  # camera id (the original: 0 for every domain)

@@ -14,6 +14,7 @@ video_source: embedded:train
 num_videos: 0
 video_mode: buffer
 video_frames: 1000
+background_stream: reset  # reset(seed) restarts the noise and the buffer from the seed; continuous: the original
 mask: color
 assets: original
 camera: 0

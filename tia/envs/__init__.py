@@ -1,27 +1,39 @@
 """Environments with uint8 (H, W, C) image observations and Box actions in [-1, 1].
 
 ``make_env(config, seed)`` builds the env a config names; every env is also registered with
-Gymnasium (``tia/ManyWorld-v0``, ``tia/DMC-v0``).
+Gymnasium (``tia/ManyWorld-v0``, ``tia/DMC-v0``) and passes ``gymnasium.utils.env_checker.check_env``:
+``gym.make("tia/DMC-v0", task="walker_run", render_mode="rgb_array")`` works with Gymnasium's
+wrappers (``RecordVideo``...). The time limit is the env's own (``time_limit`` env steps, i.e.
+``time_limit / action_repeat`` agent steps) and is also the spec's ``max_episode_steps``.
 """
 
 from __future__ import annotations
 
-import gymnasium as gym
-
 import dataclasses
+import math
+from typing import Any
+
+import gymnasium as gym
 
 from tia.config import DMCConfig, EnvConfig, ManyWorldConfig
 
-gym.register(id="tia/ManyWorld-v0", entry_point="tia.envs.manyworld:ManyWorldEnv")
-gym.register(id="tia/DMC-v0", entry_point="tia.envs.dmc:DMCEnv")
+# max_episode_steps of the default configs (agent steps); make_env sets that of the config it builds.
+gym.register(id="tia/ManyWorld-v0", entry_point="tia.envs.manyworld:ManyWorldEnv", max_episode_steps=125)
+gym.register(id="tia/DMC-v0", entry_point="tia.envs.dmc:DMCEnv", max_episode_steps=500)
+
+
+def check_render_mode(render_mode: str | None, metadata: dict[str, Any]) -> None:
+    if render_mode is not None and render_mode not in metadata["render_modes"]:
+        raise ValueError(f"unknown render_mode {render_mode!r}; valid choices: {', '.join(metadata['render_modes'])}")
 
 
 def make_env(config: EnvConfig, seed: int = 0) -> gym.Env:
     """The env a config describes. ``seed`` drives construction-time choices (which background videos,
-    where playback starts); episodes are seeded at ``reset``."""
+    and in which order); episodes are seeded at ``reset``."""
     kwargs = {k: v for k, v in dataclasses.asdict(config).items() if k != "name"}
+    agent_steps = math.ceil(config.time_limit / config.action_repeat)
     if isinstance(config, ManyWorldConfig):
-        return gym.make("tia/ManyWorld-v0", **kwargs)
+        return gym.make("tia/ManyWorld-v0", max_episode_steps=agent_steps, **kwargs)
     if isinstance(config, DMCConfig):
-        return gym.make("tia/DMC-v0", seed=seed, **kwargs)
+        return gym.make("tia/DMC-v0", max_episode_steps=agent_steps, seed=seed, **kwargs)
     raise TypeError(f"no env for {config!r}")

@@ -14,7 +14,14 @@ clips cut from those, for experiments that count videos; see CROP_CLIPS). Two wa
   and that video plays (looping) for the episode.
 
 Every choice (which videos, their order, the start frames) comes from a seeded generator; unlike
-the original, nothing depends on unseeded global state.
+the original, nothing depends on unseeded global state. Which videos are played (and in which
+order) is drawn once, from the env's construction seed. How the stream moves between episodes
+(``stream``, the env's ``background_stream``):
+
+* ``reset`` (default): ``reset(seed=s)`` restarts it from ``s`` (the noise generator; the buffer's
+  start frame), so the same episode seed gives the same frames, as Gymnasium's API asks;
+* ``continuous`` (the original's): one stream for the env's whole life; what an episode sees
+  depends on every episode before it.
 """
 
 from __future__ import annotations
@@ -47,6 +54,9 @@ CROP_SUFFIX = "_crops"
 CROP_CLIPS = 1024
 CROP_FRAMES = 100
 CANVAS_SIDE = 640  # longer side of the gray source a crop is cut from
+
+
+STREAMS = ("reset", "continuous")
 
 
 class BackgroundError(ValueError):
@@ -240,12 +250,13 @@ class NoiseBackground(Background):
 
     kind = "noise"
 
-    def __init__(self, size: int, seed: int):
-        self.size = size
+    def __init__(self, size: int, seed: int, stream: str = "reset"):
+        self.size, self.stream = size, stream
         self.rng = np.random.default_rng(seed)
 
     def reset(self, seed: int) -> None:
-        pass  # one stream for the whole life of the env, as the original
+        if self.stream == "reset":
+            self.rng = np.random.default_rng(seed)
 
     def next_frame(self) -> np.ndarray:
         noise = self.rng.standard_normal((self.size, self.size, 3)) * 255
@@ -258,10 +269,10 @@ class VideoBackground(Background):
     kind = "video"
 
     def __init__(self, videos: list[tuple[str, np.ndarray]], mode: str, total_frames: int, seed: int,
-                 source: str):
+                 source: str, stream: str = "reset"):
         if mode not in ("buffer", "episode"):
             raise BackgroundError(f"unknown video mode '{mode}'; valid choices: buffer, episode")
-        self.mode, self.source = mode, source
+        self.mode, self.source, self.stream = mode, source, stream
         self.rng = np.random.default_rng(seed)
         self.videos = videos
         if mode == "buffer":
@@ -275,10 +286,12 @@ class VideoBackground(Background):
         self.clip_position = 0
 
     def reset(self, seed: int) -> None:
+        rng = np.random.default_rng(seed)
         if self.mode == "episode":
-            rng = np.random.default_rng(seed)
             self.clip = self.videos[int(rng.integers(len(self.videos)))][1]
             self.clip_position = int(rng.integers(len(self.clip)))
+        elif self.stream == "reset":
+            self.position = int(rng.integers(len(self.buffer)))
 
     def next_frame(self) -> np.ndarray:
         if self.mode == "buffer":
@@ -290,7 +303,7 @@ class VideoBackground(Background):
         return np.repeat(frame[:, :, None], 3, axis=2)
 
     def provenance(self) -> dict:
-        return {"kind": self.kind, "source": self.source, "mode": self.mode,
+        return {"kind": self.kind, "source": self.source, "mode": self.mode, "stream": self.stream,
                 "videos": [label for label, _ in self.videos], "frames_sha256": frames_hash(self.videos),
                 # The embedded set is known not to be Kinetics; what a user's folder holds is theirs to say.
                 "kinetics": False if self.source.startswith(EMBEDDED_PREFIX) else "unknown"}

@@ -27,7 +27,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import gymnasium as gym
 import numpy as np
 
-from tia.envs.backgrounds import Background, NoiseBackground, VideoBackground, load_videos
+from tia.envs import check_render_mode
+from tia.envs.backgrounds import STREAMS, Background, NoiseBackground, VideoBackground, load_videos
 
 #: The paper's tasks: name -> (dm_control domain, task).
 TASKS = {
@@ -88,28 +89,33 @@ def load_suite_env(domain: str, task: str, seed: int, recolour: bool):
 
 
 def make_background(kind: str, size: int, seed: int, source: str, count: int, mode: str,
-                    total_frames: int) -> Background:
+                    total_frames: int, stream: str = "reset") -> Background:
+    if stream not in STREAMS:
+        raise ValueError(f"unknown background stream '{stream}'; valid choices: {', '.join(STREAMS)}")
     if kind == "none":
         return Background()
     if kind == "noise":
-        return NoiseBackground(size, seed)
+        return NoiseBackground(size, seed, stream)
     if kind == "video":
         rng = np.random.default_rng(seed)
-        return VideoBackground(load_videos(source, size, count, rng), mode, total_frames, seed, source)
+        return VideoBackground(load_videos(source, size, count, rng), mode, total_frames, seed, source, stream)
     raise ValueError(f"unknown background '{kind}'; valid choices: {', '.join(BACKGROUNDS)}")
 
 
 class DMCEnv(gym.Env):
     """A DMC task from pixels; see the module docstring. Observations (size, size, 3) uint8."""
 
-    metadata = {"render_modes": ["rgb_array"]}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(self, task: str = "cheetah_run", image_size: int = 64, action_repeat: int = 2,
                  time_limit: int = 1000, background: str = "none", video_source: str = "embedded:train",
-                 num_videos: int = 0, video_mode: str = "buffer", video_frames: int = 1000, mask: str = "color",
-                 assets: str = "original", camera: int = 0, seed: int = 0):
+                 num_videos: int = 0, video_mode: str = "buffer", video_frames: int = 1000,
+                 background_stream: str = "reset", mask: str = "color", assets: str = "original", camera: int = 0,
+                 seed: int = 0, render_mode: str | None = None):
         import mujoco
 
+        check_render_mode(render_mode, self.metadata)
+        self.render_mode = render_mode
         if task not in TASKS:
             raise ValueError(f"unknown DMC task '{task}'; valid choices: {', '.join(TASKS)}")
         if mask not in ("color", "segmentation"):
@@ -120,7 +126,7 @@ class DMCEnv(gym.Env):
         self.env = load_suite_env(*TASKS[task], seed=seed, recolour=assets == "original")
         self.physics = self.env.physics
         self.background = make_background(background, image_size, seed, video_source, num_videos, video_mode,
-                                          video_frames)
+                                          video_frames, background_stream)
         model = self.physics.model.ptr
         model.vis.quality.offsamples = 0
         self._renderer = mujoco.Renderer(model, image_size, image_size)
@@ -162,6 +168,7 @@ class DMCEnv(gym.Env):
         return (geom == -1) | np.isin(geom, self._floor_geoms)
 
     def render(self) -> np.ndarray:
+        """The observation image; what render_mode="rgb_array" returns (e.g. to RecordVideo)."""
         image = self.render_raw()
         frame = self.background.next_frame()
         if frame is not None:

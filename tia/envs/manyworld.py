@@ -37,6 +37,8 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from tia.envs import check_render_mode
+
 ARENA_HALF = 0.3  # half-width of the visible floor, metres
 BLOCK_HALF = 0.05  # half-width of every block
 JOINT_RANGE = ARENA_HALF - BLOCK_HALF  # blocks stay fully inside the picture
@@ -93,9 +95,10 @@ class ManyWorldEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(self, distractors: int = 0, image_size: int = 32, time_limit: int = 250, action_repeat: int = 2,
-                 goal_range: float = 0.0):
+                 goal_range: float = 0.0, render_mode: str | None = None):
         if not 0 <= distractors <= MAX_DISTRACTORS:
             raise ValueError(f"distractors must be in 0..{MAX_DISTRACTORS}, got {distractors}")
+        check_render_mode(render_mode, self.metadata)
         self.distractors = distractors
         self.image_size = image_size
         self.time_limit = time_limit
@@ -113,7 +116,7 @@ class ManyWorldEnv(gym.Env):
         self._steps = 0
         self.observation_space = gym.spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.render_mode = "rgb_array"
+        self.render_mode = render_mode
 
     # ---- state ---------------------------------------------------------------------------------
     def block_positions(self) -> np.ndarray:
@@ -171,6 +174,7 @@ class ManyWorldEnv(gym.Env):
         return self.render(), reward, False, truncated, {"distance": self._distance()}
 
     def render(self) -> np.ndarray:
+        """The observation image; what render_mode="rgb_array" returns (e.g. to RecordVideo)."""
         if self._renderer is None:
             self._renderer = mujoco.Renderer(self.model, self.image_size, self.image_size)
         self._renderer.update_scene(self.data, camera="top")
