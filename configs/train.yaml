@@ -12,6 +12,7 @@ seed: 0
 run_dir: null
 device: auto
 threads: 0
+logger: none  # tensorboard: also write TensorBoard event files into the run directory
 
 # Learning hyper-parameters shared by every method: the original dmc config (reference section 1.11).
 agent:

@@ -8,10 +8,11 @@ import time
 
 import numpy as np
 import pytest
+import torch
 import yaml
 
 from tests.conftest import TINY, tiny_config
-from tia.config import ConfigError
+from tia.config import ConfigError, load
 from tia.rundir import RunDirError, read_metrics
 from tia.train import main, train
 
@@ -43,6 +44,15 @@ def test_a_run_directory_holds_the_contract(tmp_path):
     assert set(recon.files) == {"observation", "joint", "task", "distractor", "mask", "distractor_only"}
     assert recon["mask"].dtype == np.uint8 and recon["mask"].shape[-1] == 3
     assert not list(run.rglob("*.tmp"))
+
+
+def test_the_device_defaults_to_auto_and_the_chosen_one_is_printed_and_recorded(tmp_path, capsys):
+    assert load([]).device == "auto"
+    train(tiny_config(), tmp_path / "run", progress=False)
+    expected = "cuda" if torch.cuda.is_available() else "cpu"
+    assert f"device: {expected}" in capsys.readouterr().err
+    sessions = json.loads((tmp_path / "run" / "provenance.json").read_text())["sessions"]
+    assert [s["device"] for s in sessions] == [expected]
 
 
 def test_finished_run_is_not_trained_again(tmp_path):

@@ -190,10 +190,11 @@ class Config:
     run_dir: str | None  # where the run lives; not part of the run's identity
     device: str  # "cpu", "cuda" or "auto"; not part of the run's identity
     threads: int  # torch intra-op threads (0: torch's default); not part of the run's identity
+    logger: Literal["none", "tensorboard"] = "none"  # tensorboard: event files too; not part of the identity
 
 
 #: Keys that say where and how a run executes, not what it computes.
-EXECUTION_KEYS = ("run_dir", "device", "threads")
+EXECUTION_KEYS = ("run_dir", "device", "threads", "logger")
 TAGGED_UNIONS = {"method": METHOD_CONFIGS, "env": ENV_CONFIGS}
 
 

@@ -32,7 +32,8 @@ def contact_sheet(panels: dict[str, np.ndarray]) -> np.ndarray:
     return np.concatenate(rows, axis=0)
 
 
-def write_reconstructions(run_dir: Path, env_step: int, panels: dict[str, torch.Tensor]) -> Path:
+def write_reconstructions(run_dir: Path, env_step: int, panels: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
+    """Write ``recon_<env step>.npz`` and ``.png``; returns the uint8 panels (B, T, H, W, 3)."""
     from PIL import Image
 
     arrays = {name: to_uint8(name, images) for name, images in panels.items()}
@@ -43,4 +44,4 @@ def write_reconstructions(run_dir: Path, env_step: int, panels: dict[str, torch.
     png = io.BytesIO()
     Image.fromarray(contact_sheet(arrays)).save(png, format="PNG")
     atomic_write_bytes(stem.with_suffix(".png"), png.getvalue())
-    return stem.with_suffix(".npz")
+    return arrays

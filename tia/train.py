@@ -38,6 +38,7 @@ from tia.rollout import (EVAL_EPISODES, MEDIA_BATCHES, REPLAY_SAMPLING, TRAIN_EP
 from tia.rundir import (CHECKPOINT, CONFIG, DONE, METRICS, RunDirError, atomic_write_json, is_done, load_checkpoint,
                         os_error_message, read_config, read_metrics, save_checkpoint, saved_at, write_metrics,
                         write_yaml)
+from tia.tensorboard_log import TensorBoardLog
 
 
 @dataclass
@@ -110,6 +111,8 @@ class Trainer:
                               next_log=budget.log_every, next_checkpoint=budget.checkpoint_every,
                               next_media=budget.media_every or budget.steps)
         self._restore()
+        self.tensorboard = TensorBoardLog(run_dir, self.loop.env_steps, to_dict(config)) \
+            if config.logger == "tensorboard" else None
         counts = self.agent.parameter_counts()
         print(f"{config.method.name} on {config.env.name}: parameters "
               + ", ".join(f"{k} {v:,}" for k, v in counts.items()), file=sys.stderr)
@@ -223,6 +226,8 @@ class Trainer:
     def _append(self, line: dict[str, Any]) -> None:
         self.loop.metrics.append({"env_step": self.loop.env_steps, "updates": self.loop.updates, **line})
         write_metrics(self.run_dir, self.loop.metrics)
+        if self.tensorboard:
+            self.tensorboard.metrics(self.loop.metrics[-1])
 
     def dump_media(self) -> None:
         if self.loop.updates == 0:
@@ -230,7 +235,9 @@ class Trainer:
         rng = np.random.default_rng(derive_seed(self.config.seed, MEDIA_BATCHES))
         length = min(self.config.budget.batch_length, 16)
         batch = to_batch(self.replay.sample(4, length, rng), self.device)
-        write_reconstructions(self.run_dir, self.loop.env_steps, self.agent.world_model.reconstruct(batch))
+        panels = write_reconstructions(self.run_dir, self.loop.env_steps, self.agent.world_model.reconstruct(batch))
+        if self.tensorboard:
+            self.tensorboard.reconstructions(self.loop.env_steps, panels)
 
     # ---- the run -------------------------------------------------------------------------------
     def run(self, should_stop: Callable[[], bool]) -> bool:
@@ -240,6 +247,7 @@ class Trainer:
             if should_stop():
                 self.checkpoint()
                 self.provenance.end_session(loop.env_steps, loop.updates, False, self.throughput())
+                self.close()
                 return False
             self.collect_episode()
             if loop.env_steps >= loop.next_eval and loop.pretrained:
@@ -265,10 +273,15 @@ class Trainer:
             self.log()
         self.dump_media()
         self.checkpoint()
-        self.progress.close()
+        self.close()
         self.provenance.end_session(loop.env_steps, loop.updates, True, self.throughput())
         atomic_write_json(self.run_dir / DONE, {"final_eval_return": loop.last_eval_return, "updates": loop.updates,
                                                 "env_steps": loop.env_steps, "wall_time_s": loop.wall_time})
+
+    def close(self) -> None:
+        self.progress.close()
+        if self.tensorboard:
+            self.tensorboard.close()
 
     def throughput(self) -> dict[str, float]:
         """This session's rates: updates per second of update time, env steps per second of wall time."""
