@@ -247,6 +247,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ExperimentError, ConfigError, RunDirError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `python -m pipeline list | head`: the reader has what it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as error:
         print(f"error: {os_error_message(error)}", file=sys.stderr)
         return 2

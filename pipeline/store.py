@@ -26,8 +26,14 @@ from typing import Any
 
 from tia.rundir import atomic_write_json
 
-#: The one file that holds the paper's numbers, each labelled with its place in the paper.
-PAPER_REFERENCE = Path(__file__).resolve().parents[1] / "results" / "paper_reference.yaml"
+def _paper_reference() -> Path:
+    checkout = Path(__file__).resolve().parents[1] / "results" / "paper_reference.yaml"
+    return checkout if checkout.is_file() else Path(__file__).resolve().parent / "reference" / "paper_reference.yaml"
+
+
+#: The one file that holds the paper's numbers, each labelled with its place in the paper: the
+#: checkout's, or the copy an installed wheel ships as pipeline/reference.
+PAPER_REFERENCE = _paper_reference()
 
 @dataclass(frozen=True)
 class Store:

@@ -368,8 +368,12 @@ def first_difference(a: Any, b: Any, prefix: str = "") -> tuple[str, Any, Any] |
 
 # ---- composition from configs/ -------------------------------------------------------------------
 def config_dir() -> Path:
-    """The ``configs/`` folder: ``$TIA_CONFIG_DIR`` or the one beside this package in the checkout."""
-    path = Path(os.environ.get("TIA_CONFIG_DIR", Path(__file__).resolve().parents[1] / "configs"))
+    """The ``configs/`` folder: ``$TIA_CONFIG_DIR``, else the checkout's (beside this package), else
+    the copy an installed wheel ships as ``tia/presets``."""
+    package = Path(__file__).resolve().parent
+    checkout = package.parent / "configs"
+    default = checkout if (checkout / "train.yaml").is_file() else package / "presets"
+    path = Path(os.environ.get("TIA_CONFIG_DIR", default))
     if not (path / "train.yaml").is_file():
         raise ConfigError(f"no configs/train.yaml under {path}; set TIA_CONFIG_DIR to the project's configs folder")
     return path
