@@ -30,7 +30,9 @@ from pipeline.store import Lock, Store
 
 HEARTBEAT_S = 300.0  # in a log, a line naming the running stages this often
 REDRAW_S = 1.0  # on a terminal, the bar is redrawn at most this often
-#: Evaluation cost before any evaluation was timed: seconds per env step of a small policy.
+BAR_WIDTH = 16
+#: Evaluation cost before any evaluation was timed: a worker's start-up plus seconds per env step.
+FIRST_GUESS_EVAL_S = 5.0
 FIRST_GUESS_EVAL_S_PER_STEP = 1e-3
 
 
@@ -131,9 +133,12 @@ class Estimator:
                 spent = self.train_progress(node)[0] if key in running else 0.0
             else:
                 pairs = self.eval_seconds.get(node.kind)
-                rate = (sum(s for s, _ in pairs) / sum(n for _, n in pairs) if pairs else
-                        sum(measured) / len(measured) if measured else FIRST_GUESS_EVAL_S_PER_STEP)
-                total = rate * _eval_steps(node)
+                if pairs or measured:
+                    rate = (sum(s for s, _ in pairs) / sum(n for _, n in pairs) if pairs else
+                            sum(measured) / len(measured))
+                    total = rate * _eval_steps(node)
+                else:
+                    total = FIRST_GUESS_EVAL_S + FIRST_GUESS_EVAL_S_PER_STEP * _eval_steps(node)
                 spent = now - running[key] if key in running else 0.0
             left.append(max(total - spent, 0.0))
         if not left:
@@ -156,12 +161,7 @@ class Progress:
         self._last_line = self.start
         self._last_draw = 0.0
         self._warned: set[str] = set()
-        self.bar = None
-        if self.interactive:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=len(nodes), initial=len(self.done), file=self.stream, dynamic_ncols=True,
-                            bar_format="[pipeline] {bar:16} {n_fmt}/{total_fmt} stages | {postfix}")
+        self._status = ""  # the line redrawn in place on a terminal
 
     # ---- events --------------------------------------------------------------------------------
     def started(self, node: Node) -> None:
@@ -208,25 +208,32 @@ class Progress:
 
     def tick(self, force: bool = False) -> None:
         now = time.time()
-        if self.bar is not None:
+        if self.interactive:
             if force or now - self._last_draw >= REDRAW_S:
                 self._last_draw = now
-                self.bar.n = len(self.done)
-                text = self.summary() + (f" | running: {self._running_text()}" if self.running else "")
-                width = shutil.get_terminal_size((120, 20)).columns - 40
-                self.bar.set_postfix_str(text if len(text) <= width else text[:max(width - 3, 10)] + "...")
+                filled = round(BAR_WIDTH * len(self.done) / max(len(self.nodes), 1))
+                bar = "#" * filled + "." * (BAR_WIDTH - filled)
+                text = f"[pipeline] {bar} {self.summary()}" + (f" | running: {self._running_text()}"
+                                                              if self.running else "")
+                width = shutil.get_terminal_size((120, 20)).columns - 1
+                self._status = text if len(text) <= width else text[:max(width - 3, 10)] + "..."
+                self._redraw()
         elif force or now - self._last_line >= HEARTBEAT_S:
             self._line(self.summary() + (f" | running: {self._running_text()}" if self.running else ""))
 
+    def _redraw(self) -> None:
+        if self._status:
+            self.stream.write("\r\x1b[K" + self._status)  # carriage return, clear the line, draw it again
+            self.stream.flush()
+
     def _line(self, text: str) -> None:
         self._last_line = time.time()
-        if self.bar is not None:
-            self.bar.write(f"[pipeline] {text}", file=self.stream)
+        if self.interactive:  # the line goes above the status line, which is drawn again below it
+            self.stream.write(f"\r\x1b[K[pipeline] {text}\n")
+            self._redraw()
         else:
             print(f"[pipeline] {text}", file=self.stream, flush=True)
 
     def close(self) -> None:
-        if self.bar is not None:
-            self.tick(force=True)
-            self.bar.close()
+        self._status = ""  # the summary line below replaces the status line for good
         self._line(self.summary())
