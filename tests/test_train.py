@@ -55,6 +55,38 @@ def test_the_device_defaults_to_auto_and_the_chosen_one_is_printed_and_recorded(
     assert [s["device"] for s in sessions] == [expected]
 
 
+def test_logged_update_means_equal_summing_every_update_as_python_floats(tmp_path, monkeypatch):
+    """The metrics stay on the device through a training phase; the numbers are those of reading
+    every update's metrics as floats and summing them one by one (bitwise)."""
+    from tia.agents.agent import Agent
+    from tia.train import Trainer
+
+    updates, logged = [], []
+    real_update, real_log = Agent.update, Trainer.log
+
+    def update(self, batch):
+        metrics = real_update(self, batch)
+        updates.append(metrics)
+        return metrics
+
+    def log(self):
+        logged.append((dict(self.loop.update_sums), len(updates)))
+        real_log(self)
+
+    monkeypatch.setattr(Agent, "update", update)
+    monkeypatch.setattr(Trainer, "log", log)
+    train(tiny_config("method=tia", "budget.log_every=250"), tmp_path / "run", progress=False)
+    start = 0
+    assert len([1 for sums, _ in logged if sums]) >= 2
+    for sums, end in logged:
+        expected: dict[str, float] = {}
+        for metrics in updates[start:end]:
+            for key, value in metrics.items():
+                expected[key] = expected.get(key, 0.0) + float(value)
+        assert sums == expected
+        start = end
+
+
 def test_finished_run_is_not_trained_again(tmp_path):
     run = tmp_path / "run"
     train(tiny_config(), run, progress=False)

@@ -168,23 +168,31 @@ class Trainer:
             self.progress.update(loop.env_steps, self)
 
     def train_phase(self, updates: int) -> None:
-        budget = self.config.budget
-        start = time.perf_counter()
+        """``updates`` updates. Their metrics stay on the device until the phase ends, so the phase
+        waits for the device once (summing the metrics and checking they are finite), not once per
+        metric and update. The running sums start from the logged ones and add in the same order, in
+        float64, so the numbers are those of summing each update's floats one by one."""
+        loop, budget = self.loop, self.config.budget
+        start, first = time.perf_counter(), loop.updates
+        sums: dict[str, torch.Tensor] = {}
         for _ in range(updates):
             batch = to_batch(self.replay.sample(budget.batch_size, budget.batch_length, self.sampler), self.device)
-            metrics = self.agent.update(batch)
-            bad = [key for key, value in metrics.items() if not math.isfinite(value)]
-            if bad:
-                raise FloatingPointError(f"non-finite {bad[0]} ({metrics[bad[0]]}) at update {self.loop.updates}")
-            for key, value in metrics.items():
-                self.loop.update_sums[key] = self.loop.update_sums.get(key, 0.0) + value
-            self.loop.update_count += 1
-            self.loop.updates += 1
+            for key, value in self.agent.update(batch).items():
+                if key not in sums:
+                    sums[key] = torch.tensor(loop.update_sums.get(key, 0.0), dtype=torch.float64, device=self.device)
+                sums[key] += value.double()
+            loop.update_count += 1
+            loop.updates += 1
             self._session_updates += 1
-            self._update_time += time.perf_counter() - start
-            start = time.perf_counter()
-            if self.loop.updates % 10 == 0:
-                self.progress.update(self.loop.env_steps, self)
+            if loop.updates % 10 == 0:
+                self.progress.update(loop.env_steps, self)
+        if sums:
+            values = torch.stack(list(sums.values())).tolist()  # the phase's one wait for the device
+            bad = [key for key, value in zip(sums, values) if not math.isfinite(value)]
+            if bad:
+                raise FloatingPointError(f"non-finite {bad[0]} in updates {first} to {loop.updates - 1}")
+            loop.update_sums.update(zip(sums, values))
+        self._update_time += time.perf_counter() - start
 
     def collect_episode(self) -> None:
         loop = self.loop

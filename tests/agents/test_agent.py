@@ -53,3 +53,32 @@ def test_policy_explores_in_training_and_not_in_evaluation():
     torch.manual_seed(1)
     b, _ = agent.act(obs, agent.initial_policy_state(), explore=False)
     assert (a == b).all()
+
+
+class ReadsOfTheDevice(torch.utils._python_dispatch.TorchDispatchMode):
+    """Counts the tensor reads that make the host wait for the device (``.item()``, ``float()``,
+    ``bool()``, ``.tolist()``: aten's _local_scalar_dense), except those of ``host_tensors``."""
+
+    def __init__(self, host_tensors):
+        super().__init__()
+        self.host_tensors, self.reads = host_tensors, 0
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        if func is torch.ops.aten._local_scalar_dense.default and not any(args[0] is t for t in self.host_tensors):
+            self.reads += 1
+        return func(*args, **(kwargs or {}))
+
+
+@pytest.mark.parametrize("method", ["dreamer", "tia", "inverse"])
+def test_an_update_never_waits_for_the_device(method):
+    agent = small_agent(method)
+    agent.update(random_batch())  # creates the optimisers' state
+    # Adam's step counters live on the host whatever the device (reading them waits for nothing).
+    steps = [state["step"] for adam in agent.optimizers.adams.values() for state in adam.state.values()]
+    with ReadsOfTheDevice(steps) as reads:
+        metrics = agent.update(random_batch(seed=1))
+    assert reads.reads == 0
+    assert metrics and all(isinstance(v, torch.Tensor) and v.dim() == 0 for v in metrics.values())
+    with ReadsOfTheDevice(steps) as check:
+        float(metrics[next(iter(metrics))])
+    assert check.reads == 1  # the counter sees a read when there is one

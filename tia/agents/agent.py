@@ -73,8 +73,9 @@ class Agent(nn.Module):
         return counts
 
     # ---- learning ------------------------------------------------------------------------------
-    def compute_gradients(self, batch: Batch) -> dict[str, float]:
-        """Every outer group's gradient at the current parameters; nothing but inner groups moves."""
+    def compute_gradients(self, batch: Batch) -> dict[str, torch.Tensor]:
+        """Every outer group's gradient at the current parameters; nothing but inner groups moves.
+        Metrics are detached scalar tensors on the device: nothing here waits for the device."""
         self.optimizers.zero_grad()
         post, metrics = self.world_model.compute_gradients(batch, self.optimizers)
         start = post.map(lambda x: x.reshape(-1, x.shape[-1]))  # (B*T, *)
@@ -83,12 +84,12 @@ class Agent(nn.Module):
             start = start.map(lambda x: x[keep])
         metrics.update(self.behavior.compute_gradients(
             self.world_model.task.rssm, self.world_model.reward, start, self.world_model))
-        return {k: float(v) for k, v in metrics.items()}
+        return {k: v.detach() for k, v in metrics.items()}
 
-    def apply_gradients(self) -> dict[str, float]:
+    def apply_gradients(self) -> dict[str, torch.Tensor]:
         return {f"{name}_grad_norm": self.optimizers.step(name) for name in self.outer_groups}
 
-    def update(self, batch: Batch) -> dict[str, float]:
+    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
         metrics = self.compute_gradients(batch)
         metrics.update(self.apply_gradients())
         return metrics

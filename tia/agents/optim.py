@@ -39,14 +39,15 @@ class Optimizers:
         for group in [name] if name else self.adams:
             self.adams[group].zero_grad(set_to_none=True)
 
-    def step(self, name: str) -> float:
-        """Clip the group's gradients to the global norm and take one Adam step; returns the pre-clip norm."""
+    def step(self, name: str) -> torch.Tensor:
+        """Clip the group's gradients to the global norm and take one Adam step; returns the pre-clip
+        norm as a tensor on the parameters' device (reading it would wait for the device)."""
         params = [p for p in self.params[name] if p.grad is not None]
         if not params:
-            return 0.0
+            return torch.zeros((), device=self.params[name][0].device)
         norm = torch.nn.utils.clip_grad_norm_(params, self.clip)
         self.adams[name].step()
-        return float(norm)
+        return norm
 
     def state_dict(self) -> dict:
         return {name: adam.state_dict() for name, adam in self.adams.items()}

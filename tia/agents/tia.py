@@ -74,14 +74,14 @@ class TIAWorldModel(WorldModel):
     def fit_adversary(self, disen_feat: torch.Tensor, reward: torch.Tensor, optimizers: Optimizers) -> dict:
         """The original's "max over q": warm-started Adam steps on the current batch, features detached."""
         disen_feat = disen_feat.detach()
-        grad_norm = 0.0
+        grad_norm = torch.zeros((), device=disen_feat.device)
         for _ in range(self.method.adversary_iters):
             optimizers.zero_grad("adversary")
             self._adversary_nll(disen_feat, reward).backward()
             grad_norm = optimizers.step("adversary")
         with torch.no_grad():
             nll = self._adversary_nll(disen_feat, reward)
-        return {"adversary_reward_loss": nll, "adversary_grad_norm": torch.tensor(grad_norm)}
+        return {"adversary_reward_loss": nll, "adversary_grad_norm": grad_norm}
 
     def losses(self, batch: Batch, optimizers: Optimizers) -> dict[str, Any]:
         """Fit the adversary, then J_T, J_S and the joint log-likelihood at the current parameters."""
