@@ -13,6 +13,12 @@ run_dir: null
 device: auto
 threads: 0
 logger: none  # tensorboard: also write TensorBoard event files into the run directory
+# Speed options on a CUDA device (ignored on the CPU; tia/config.py CudaConfig).
+cuda:
+  tf32: true
+  bf16: false
+  fused_adam: true
+  replay_on_device: true
 
 # Learning hyper-parameters shared by every method: the original dmc config (reference section 1.11).
 agent:

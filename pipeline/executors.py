@@ -225,14 +225,23 @@ class SlurmExecutor(Executor):
         executor.update_parameters(**params)
         return executor
 
+    def prepare(self, job: dict[str, Any]) -> dict[str, Any]:
+        """The job as a Slurm job runs it: its CPUs as torch threads and, when it holds GPUs and the
+        device was left to ``auto``, CUDA: a job that asked for a GPU must not train on its CPUs (it
+        fails loudly instead where the node has no usable GPU)."""
+        device = job.get("device", "auto")
+        if self.settings.gpus_per_node and device == "auto":
+            device = "cuda"
+        return {**job, "threads": self.settings.cpus_per_task, "signal_delay_s": self.settings.signal_delay_s,
+                "device": device}
+
     def submit(self, jobs: list[dict[str, Any]]) -> None:
         from pipeline.store import Store
 
         if not jobs:
             return
         executor = self._executor()
-        jobs = [{**job, "threads": self.settings.cpus_per_task, "signal_delay_s": self.settings.signal_delay_s}
-                for job in jobs]
+        jobs = [self.prepare(job) for job in jobs]
         with executor.batch():  # one sbatch job array
             submitted = [executor.submit(SlurmStage(job)) for job in jobs]
         for job, handle in zip(jobs, submitted):

@@ -149,6 +149,29 @@ def test_a_finished_run_dir_refuses_another_config_and_names_the_key(tmp_path, c
     assert "is not empty and holds no config.yaml" in capsys.readouterr().err
 
 
+def test_a_checkpoint_from_a_gpu_run_resumes_here_on_the_same_code_path(tmp_path):
+    """What a CUDA run saves (a CUDA generator state beside the CPU one) loads onto the CPU: RNG
+    states stay CPU byte tensors, Adam's step counters CPU scalars, moments on the parameters'
+    device; a CPU resume ignores the CUDA generator and repeats the uninterrupted run."""
+    from tia.rundir import load_checkpoint, save_checkpoint
+    from tia.train import Trainer
+
+    train(tiny_config("method=tia"), tmp_path / "full", progress=False)
+    run, calls = tmp_path / "run", iter(range(100))
+    train(tiny_config("method=tia"), run, progress=False, should_stop=lambda: next(calls) >= 2)
+    state, _ = load_checkpoint(run, fallback=True)
+    state["rng"]["cuda"] = torch.get_rng_state()  # a CUDA generator's state is a CPU byte tensor too
+    save_checkpoint(run, state)
+    trainer = Trainer(tiny_config("method=tia", f"run_dir={run}"), run, progress=False)
+    assert torch.get_rng_state().dtype == torch.uint8
+    for adam in trainer.agent.optimizers.adams.values():
+        for param, moments in adam.state.items():
+            assert moments["step"].device.type == "cpu" and moments["step"].dim() == 0
+            assert moments["exp_avg"].device == param.device
+    assert trainer.run(lambda: False)
+    assert deterministic(read_metrics(tmp_path / "full")) == deterministic(read_metrics(run))
+
+
 def test_a_partial_run_says_where_it_resumes(tmp_path, capsys):
     calls = iter(range(100))
     train(tiny_config(), tmp_path / "run", progress=False, should_stop=lambda: next(calls) >= 2)

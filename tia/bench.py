@@ -1,7 +1,8 @@
 """Speed and memory of the learner: ``python -m tia.bench [options]``.
 
 For each method and model size it prints the world-model and behaviour parts of one update, the
-updates per second, the achieved GFLOP/s of the update (FLOPs counted by torch's flop counter)
+updates per second, the seconds of one whole training step (replay sampling, the copy to the
+device, the update and the read of its metrics, as the trainer runs a phase), the achieved GFLOP/s of the update (FLOPs counted by torch's flop counter)
 beside the GFLOP/s of a large fp32 matrix multiply on the same threads in the same process (the
 practical limit), the env steps per second of collection (env + rendering + policy), and the peak
 resident memory. Every configuration runs in a fresh subprocess so that its peak memory is its own.
@@ -66,7 +67,7 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
     config = load([f"method={method}", f"model={size}_{method}", *overrides])
     batch_size, length = batch or (config.budget.batch_size, config.budget.batch_length)
     torch.manual_seed(0)
-    agent = Agent(config, obs_shape, action_dim).to(device)
+    agent = Agent(config, obs_shape, action_dim, device)
     rng = np.random.default_rng(0)
     data = to_batch({"obs": rng.integers(0, 256, (batch_size, length, *obs_shape), dtype=np.uint8),
                      "action": rng.uniform(-1, 1, (batch_size, length, action_dim)).astype(np.float32),
@@ -102,12 +103,51 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
               "update_s": total, "updates_per_s": 1 / total, "update_gflop": flops / 1e9,
               "achieved_gflops": flops / total / 1e9, "matmul_gflops": limit,
               "fraction_of_matmul": flops / total / 1e9 / limit}
+    result["train_step_s"] = _train_step_time(agent, config, device, batch_size, length, obs_shape, repeats)
     if size == "manyworld":
         result["collect_env_steps_per_s"] = _collection_rate(agent, config, env_steps)
     if device.startswith("cuda"):
         result["peak_gpu_mem_gib"] = torch.cuda.max_memory_allocated() / 2**30
     result["peak_rss_gib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
     return result
+
+
+def _train_step_time(agent, config, device: str, batch_size: int, length: int, obs_shape, repeats: int) -> float:
+    """Seconds per update of a training phase as the trainer runs it: replay sampling (on the GPU
+    with cuda.replay_on_device), the copy to the device, the update, and the phase's one read of
+    its summed metrics."""
+    import tempfile
+
+    import numpy as np
+    import torch
+
+    from tia.replay import Replay
+    from tia.train import to_batch
+
+    rng = np.random.default_rng(1)
+    on_device = device.startswith("cuda") and config.cuda.replay_on_device
+    with tempfile.TemporaryDirectory() as folder:
+        replay = Replay(folder, torch.device(device) if on_device else None)
+        for _ in range(max(2, batch_size // 10)):
+            steps = length + 10
+            replay.add({"obs": rng.integers(0, 256, (steps, *obs_shape), dtype=np.uint8),
+                        "action": rng.uniform(-1, 1, (steps, agent.action_dim)).astype(np.float32),
+                        "reward": rng.uniform(0, 1, steps).astype(np.float32)})
+        sample = replay.sample_tensors if on_device else replay.sample
+
+        def phase(updates: int) -> float:
+            _sync(device)
+            start = time.perf_counter()
+            sums = None
+            for _ in range(updates):
+                metrics = agent.update(to_batch(sample(batch_size, length, rng), device))
+                values = torch.stack(list(metrics.values())).double()
+                sums = values if sums is None else sums + values
+            sums.tolist()
+            return (time.perf_counter() - start) / updates
+
+        phase(1)  # warm-up
+        return phase(max(repeats, 1))
 
 
 def _collection_rate(agent, config, steps: int) -> float:
@@ -182,7 +222,8 @@ def run_isolated(**kwargs) -> dict[str, Any]:
 
 COLUMNS = [("method", "{}"), ("size", "{}"), ("device", "{}"), ("threads", "{}"), ("batch", "{}"),
            ("world_model_params", "{:,}"), ("wm_update_s", "{:.3f}"), ("behaviour_update_s", "{:.3f}"),
-           ("updates_per_s", "{:.2f}"), ("achieved_gflops", "{:.1f}"), ("matmul_gflops", "{:.1f}"),
+           ("updates_per_s", "{:.2f}"), ("train_step_s", "{:.3f}"), ("achieved_gflops", "{:.1f}"),
+           ("matmul_gflops", "{:.1f}"),
            ("fraction_of_matmul", "{:.0%}"), ("collect_env_steps_per_s", "{:.0f}"), ("peak_rss_gib", "{:.2f}"),
            ("peak_gpu_mem_gib", "{:.2f}")]
 

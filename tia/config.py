@@ -155,6 +155,17 @@ class BudgetConfig:
     media_every: int  # env steps between reconstruction dumps (0: only at the end)
 
 
+@dataclass(kw_only=True)
+class CudaConfig:
+    """How updates run on a CUDA device; ignored on the CPU, not part of a run's identity (like the
+    device itself, these change float rounding, not what is computed)."""
+
+    tf32: bool = True  # TensorFloat-32 matmuls and convolutions
+    bf16: bool = False  # bfloat16 autocast of the networks; KL, log-likelihoods, returns and the actor stay float32
+    fused_adam: bool = True  # one fused kernel per Adam step instead of one per parameter
+    replay_on_device: bool = True  # replay kept in GPU memory, batches gathered there (the same draws)
+
+
 def next_threshold(threshold: int, step: int, every: int) -> int:
     """The first threshold of the schedule threshold + k * every that lies beyond ``step``."""
     return threshold + every * (1 + (step - threshold) // every)
@@ -191,10 +202,11 @@ class Config:
     device: str  # "cpu", "cuda" or "auto"; not part of the run's identity
     threads: int  # torch intra-op threads (0: torch's default); not part of the run's identity
     logger: Literal["none", "tensorboard"] = "none"  # tensorboard: event files too; not part of the identity
+    cuda: CudaConfig = dataclasses.field(default_factory=CudaConfig)  # speed options on CUDA; not the identity
 
 
 #: Keys that say where and how a run executes, not what it computes.
-EXECUTION_KEYS = ("run_dir", "device", "threads", "logger")
+EXECUTION_KEYS = ("run_dir", "device", "threads", "logger", "cuda")
 TAGGED_UNIONS = {"method": METHOD_CONFIGS, "env": ENV_CONFIGS}
 
 
@@ -247,7 +259,7 @@ def _build(cls: type, values: dict[str, Any], prefix: str) -> Any:
     for f in dataclasses.fields(cls):
         name, key = f.name, prefix + f.name
         if name not in values:
-            if f.default is dataclasses.MISSING:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
                 raise ConfigError(f"missing config key '{key}'")
             continue
         if name in TAGGED_UNIONS and cls is Config:

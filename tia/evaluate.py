@@ -82,10 +82,10 @@ def load_agent(run_dir: str | Path, config: Config, device: str = "cpu") -> Agen
     if loaded is None:
         raise FileNotFoundError(f"{Path(run_dir) / 'checkpoints'} holds no checkpoint: the run has not saved one yet")
     env = make_env(config.env)
-    agent = Agent(config, env.observation_space.shape, env.action_space.shape[0])
+    agent = Agent(config, env.observation_space.shape, env.action_space.shape[0], device)
     env.close()
     agent.load_state_dict(loaded[0]["agent"]["modules"])
-    return agent.to(device)
+    return agent
 
 
 def evaluate(run_dir: str | Path, env: dict[str, Any] | None = None, episodes: int = 10, episode_seed: int = 0,

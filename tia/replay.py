@@ -11,8 +11,12 @@ from __future__ import annotations
 import io
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import torch
 
 from tia.rundir import atomic_write_bytes
 
@@ -20,15 +24,16 @@ EPISODE_FILE = re.compile(r"^(\d{6})-(\d+)\.npz$")
 
 
 class Replay:
-    def __init__(self, directory: str | Path):
+    """Episodes on disk and in memory. With ``device`` (a CUDA device, ``cuda.replay_on_device``)
+    every episode is also kept in that device's memory and :meth:`sample_tensors` gathers batches
+    there: the same generator draws as :meth:`sample`, so the same batches, without a host copy."""
+
+    def __init__(self, directory: str | Path, device: "torch.device | None" = None):
         self.directory = Path(directory)
         self.directory.mkdir(parents=True, exist_ok=True)
         self.episodes: list[dict[str, np.ndarray]] = []
-
-    @property
-    def num_steps(self) -> int:
-        """Agent steps stored (entries minus the reset entry of each episode)."""
-        return sum(len(ep["reward"]) - 1 for ep in self.episodes)
+        self.device = device
+        self.resident: list[dict[str, "torch.Tensor"]] = []  # the episodes on ``device``
 
     def _files(self) -> list[tuple[int, Path]]:
         found = [(int(m.group(1)), p) for p in self.directory.iterdir() if (m := EPISODE_FILE.match(p.name))]
@@ -44,6 +49,12 @@ class Replay:
         for _, path in files[num_episodes:]:
             path.unlink()
         self.episodes = [dict(np.load(path)) for _, path in files[:num_episodes]]
+        self.resident = [self._to_device(episode) for episode in self.episodes] if self.device else []
+
+    def _to_device(self, episode: dict[str, np.ndarray]) -> dict[str, "torch.Tensor"]:
+        import torch
+
+        return {key: torch.as_tensor(value, device=self.device) for key, value in episode.items()}
 
     def add(self, episode: dict[str, np.ndarray]) -> None:
         index = len(self.episodes)
@@ -51,17 +62,30 @@ class Replay:
         np.savez(buffer, **episode)
         atomic_write_bytes(self.directory / f"{index:06d}-{len(episode['reward'])}.npz", buffer.getvalue())
         self.episodes.append(episode)
+        if self.device:
+            self.resident.append(self._to_device(episode))
 
-    def sample(self, batch_size: int, length: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-        """``batch_size`` windows of ``length`` entries: an episode uniformly, then a start uniformly in
-        [0, len - length), as the original (whose sampler never draws the window ending at the last entry)."""
+    def draw(self, batch_size: int, length: int, rng: np.random.Generator) -> list[tuple[int, int]]:
+        """(episode, start) of ``batch_size`` windows of ``length`` entries: an episode uniformly, then a
+        start uniformly in [0, len - length), as the original (whose sampler never draws the window
+        ending at the last entry)."""
         if not self.episodes:
             raise RuntimeError("replay is empty")
-        chunks: dict[str, list[np.ndarray]] = {key: [] for key in self.episodes[0]}
+        windows = []
         for _ in range(batch_size):
-            episode = self.episodes[rng.integers(len(self.episodes))]
-            total = len(episode["reward"])
-            start = rng.integers(0, max(total - length, 1))
-            for key, value in episode.items():
-                chunks[key].append(value[start:start + length])
-        return {key: np.stack(values) for key, values in chunks.items()}
+            index = int(rng.integers(len(self.episodes)))
+            windows.append((index, int(rng.integers(0, max(len(self.episodes[index]["reward"]) - length, 1)))))
+        return windows
+
+    def sample(self, batch_size: int, length: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """A batch of windows (see :meth:`draw`), each array (batch_size, length, ...)."""
+        windows = self.draw(batch_size, length, rng)
+        return {key: np.stack([self.episodes[i][key][s:s + length] for i, s in windows]) for key in self.episodes[0]}
+
+    def sample_tensors(self, batch_size: int, length: int, rng: np.random.Generator) -> dict[str, "torch.Tensor"]:
+        """:meth:`sample` gathered on the replay's device from its resident copy."""
+        import torch
+
+        windows = self.draw(batch_size, length, rng)
+        return {key: torch.stack([self.resident[i][key][s:s + length] for i, s in windows])
+                for key in self.resident[0]}

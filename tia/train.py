@@ -72,9 +72,17 @@ def select_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def to_batch(arrays: dict[str, np.ndarray], device: torch.device) -> Batch:
-    return Batch(obs=preprocess_obs(arrays["obs"], device), action=torch.as_tensor(arrays["action"], device=device),
-                 reward=torch.as_tensor(arrays["reward"], device=device))
+def to_batch(arrays: dict[str, np.ndarray | torch.Tensor], device: torch.device | str) -> Batch:
+    """A replay batch on ``device``; host arrays reach a GPU through pinned memory, without blocking."""
+    device = torch.device(device)
+
+    def move(value: np.ndarray | torch.Tensor) -> torch.Tensor:
+        if isinstance(value, np.ndarray) and device.type == "cuda":
+            return torch.from_numpy(value).pin_memory().to(device, non_blocking=True)
+        return torch.as_tensor(value, device=device)
+
+    return Batch(obs=preprocess_obs(move(arrays["obs"]), device), action=move(arrays["action"]),
+                 reward=move(arrays["reward"]))
 
 
 def check_run_dir(run_dir: Path, config: Config) -> None:
@@ -104,8 +112,11 @@ class Trainer:
         # Same construction seed: in-domain evaluation sees the training env's video set.
         self.env, self.eval_env = make_env(config.env, config.seed), make_env(config.env, config.seed)
         obs_shape = self.env.observation_space.shape
-        self.agent = Agent(config, obs_shape, self.env.action_space.shape[0]).to(self.device)
-        self.replay = Replay(run_dir / "replay")
+        if self.device.type == "cuda":  # process-wide switches: this process trains this run alone
+            torch.backends.cuda.matmul.allow_tf32 = torch.backends.cudnn.allow_tf32 = config.cuda.tf32
+        self.agent = Agent(config, obs_shape, self.env.action_space.shape[0], self.device)
+        on_device = self.device.type == "cuda" and config.cuda.replay_on_device
+        self.replay = Replay(run_dir / "replay", self.device if on_device else None)
         self.sampler = np.random.default_rng(derive_seed(config.seed, REPLAY_SAMPLING))
         self.loop = LoopState(next_train=budget.prefill, next_eval=budget.prefill,
                               next_log=budget.log_every, next_checkpoint=budget.checkpoint_every,
@@ -175,8 +186,9 @@ class Trainer:
         loop, budget = self.loop, self.config.budget
         start, first = time.perf_counter(), loop.updates
         sums: dict[str, torch.Tensor] = {}
+        sample = self.replay.sample_tensors if self.replay.device else self.replay.sample
         for _ in range(updates):
-            batch = to_batch(self.replay.sample(budget.batch_size, budget.batch_length, self.sampler), self.device)
+            batch = to_batch(sample(budget.batch_size, budget.batch_length, self.sampler), self.device)
             for key, value in self.agent.update(batch).items():
                 if key not in sums:
                     sums[key] = torch.tensor(loop.update_sums.get(key, 0.0), dtype=torch.float64, device=self.device)

@@ -82,3 +82,32 @@ def test_an_update_never_waits_for_the_device(method):
     with ReadsOfTheDevice(steps) as check:
         float(metrics[next(iter(metrics))])
     assert check.reads == 1  # the counter sees a read when there is one
+
+
+def test_bf16_autocast_keeps_likelihoods_kl_returns_and_the_actor_in_float32():
+    from tia.agents.behavior import lambda_return
+    from tia.models.distributions import TanhNormal, diag_gaussian_kl, unit_normal_log_prob
+
+    half = torch.randn(4, 3).bfloat16()
+    with torch.autocast("cpu", torch.bfloat16):
+        assert unit_normal_log_prob(half, half, 1).dtype == torch.float32
+        assert diag_gaussian_kl(half, half.exp(), half, half.exp()).dtype == torch.float32
+        assert lambda_return(half, half, half[0], 0.99, 0.95).dtype == torch.float32
+        assert TanhNormal(half, half.exp()).log_prob(half.tanh()).dtype == torch.float32
+        assert (torch.ones(4, 4) @ torch.ones(4, 4)).dtype == torch.bfloat16  # the networks do run in bf16
+
+
+@pytest.mark.parametrize("method", ["dreamer", "tia"])
+def test_a_bf16_update_is_finite_and_its_likelihood_terms_match_the_float32_ones(method):
+    """The image and reward log-likelihoods (sums over many terms) agree to 1 %. The KL and the
+    actor loss are differences of nearly equal quantities at initialisation (prior and posterior
+    almost alike; returns near zero) and move by more under bf16 rounding: only finite here."""
+    full, half = small_agent(method), small_agent(method)
+    half.autocast_bf16 = True  # what cuda.bf16 selects on a GPU; CPU autocast runs the same code path
+    torch.manual_seed(0)
+    expected = full.update(random_batch())
+    torch.manual_seed(0)
+    got = half.update(random_batch())
+    assert all(torch.isfinite(v) and v.dtype == torch.float32 for v in got.values())
+    for key in ("image_loss", "reward_loss"):
+        assert float(got[key]) == pytest.approx(float(expected[key]), rel=0.01), key

@@ -47,18 +47,26 @@ def preprocess_obs(obs: np.ndarray | torch.Tensor, device: torch.device | str) -
 
 
 class Agent(nn.Module):
-    def __init__(self, config: Config, image_shape: tuple[int, int, int], action_dim: int):
+    """World model, behaviour and their optimisers on ``device``; on CUDA, ``config.cuda`` picks fused
+    Adam and bfloat16 autocast of the update."""
+
+    def __init__(self, config: Config, image_shape: tuple[int, int, int], action_dim: int,
+                 device: torch.device | str = "cpu"):
         super().__init__()
+        device = torch.device(device)
         self.config = config
         self.action_dim = action_dim
         self.world_model = build_world_model(config, image_shape, action_dim)
         units = task_sizes(config.model).units
         self.behavior = Behavior(self.world_model.task.feat_size, action_dim, units, config.agent)
-        agent = config.agent
+        self.to(device)
+        agent, on_cuda = config.agent, device.type == "cuda"
         self.groups = self.world_model.optim_groups() + [
             OptimGroup("actor", [self.behavior.actor], agent.actor_lr),
             OptimGroup("value", [self.behavior.value], agent.value_lr)]
-        self.optimizers = Optimizers(self.groups, agent.adam_eps, agent.grad_clip)
+        self.optimizers = Optimizers(self.groups, agent.adam_eps, agent.grad_clip,
+                                     fused=on_cuda and config.cuda.fused_adam)
+        self.autocast_bf16 = on_cuda and config.cuda.bf16
         # Order of the original's updates: model (and TIA's disen, decode), actor, value.
         self.outer_groups = [g.name for g in self.groups if g.name not in self.world_model.inner_groups]
 
@@ -84,13 +92,14 @@ class Agent(nn.Module):
             start = start.map(lambda x: x[keep])
         metrics.update(self.behavior.compute_gradients(
             self.world_model.task.rssm, self.world_model.reward, start, self.world_model))
-        return {k: v.detach() for k, v in metrics.items()}
+        return {k: v.detach().float() for k, v in metrics.items()}
 
     def apply_gradients(self) -> dict[str, torch.Tensor]:
         return {f"{name}_grad_norm": self.optimizers.step(name) for name in self.outer_groups}
 
     def update(self, batch: Batch) -> dict[str, torch.Tensor]:
-        metrics = self.compute_gradients(batch)
+        with torch.autocast(self.device.type, torch.bfloat16, enabled=self.autocast_bf16):
+            metrics = self.compute_gradients(batch)
         metrics.update(self.apply_gradients())
         return metrics
 

@@ -14,7 +14,7 @@ from torch import nn
 
 from tia.agents.world_model import frozen
 from tia.config import AgentConfig
-from tia.models.distributions import TanhNormal, unit_normal_log_prob
+from tia.models.distributions import TanhNormal, float32, unit_normal_log_prob
 from tia.models.networks import MLP
 from tia.models.rssm import RSSM, State
 
@@ -39,6 +39,7 @@ class Actor(nn.Module):
         return TanhNormal(mean, std)
 
 
+@float32
 def lambda_return(reward: torch.Tensor, value: torch.Tensor, bootstrap: torch.Tensor, discount: float,
                   lam: float) -> torch.Tensor:
     """R_t = r_t + discount * ((1 - lam) v_{t+1} + lam R_{t+1}) over time dim 0, with R_T = bootstrap.

@@ -23,11 +23,12 @@ class OptimGroup:
 class Optimizers:
     """One Adam per group (TF's betas; TF's epsilon value, applied PyTorch-style: see docs/deviations.md)."""
 
-    def __init__(self, groups: list[OptimGroup], eps: float, clip: float):
+    def __init__(self, groups: list[OptimGroup], eps: float, clip: float, fused: bool = False):
         self.clip = clip
         self.params = {g.name: g.parameters() for g in groups}
-        self.adams = {g.name: torch.optim.Adam(self.params[g.name], lr=g.lr, betas=(0.9, 0.999), eps=eps)
-                      for g in groups}
+        # fused: one kernel per step on CUDA (the default there); the CPU keeps the per-tensor loop.
+        self.adams = {g.name: torch.optim.Adam(self.params[g.name], lr=g.lr, betas=(0.9, 0.999), eps=eps,
+                                               fused=fused) for g in groups}
         seen: set[int] = set()
         for name, params in self.params.items():
             shared = seen & {id(p) for p in params}

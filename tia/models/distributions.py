@@ -6,22 +6,45 @@ are the RSSM states; a tanh-transformed Normal is the actor.
 
 from __future__ import annotations
 
+import functools
 import math
+from typing import Callable, TypeVar
 
 import torch
 import torch.nn.functional as F
+
+Fn = TypeVar("Fn", bound=Callable)
 
 HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
 #: TF-probability's tanh bijector clips |y| to this before atanh.
 TANH_CLIP = 0.99999997
 
 
+def float32(fn: Fn) -> Fn:
+    """Run ``fn`` on float32 copies of its tensor arguments with autocast off. Under bfloat16
+    autocast (``cuda.bf16``) the networks run in bfloat16, but sums of log-likelihoods, KLs and
+    returns lose too much in its 8-bit mantissa; without autocast this adds one check per call."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        device = next((a.device.type for a in args if isinstance(a, torch.Tensor)), "cpu")
+        if not torch.is_autocast_enabled(device):
+            return fn(*args, **kwargs)
+        args = tuple(a.float() if isinstance(a, torch.Tensor) else a for a in args)
+        with torch.autocast(device, enabled=False):
+            return fn(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
+
+
+@float32
 def unit_normal_log_prob(x: torch.Tensor, mean: torch.Tensor, event_dims: int) -> torch.Tensor:
     """log N(x; mean, 1) summed over the last ``event_dims`` dims (constant included, as the original)."""
     log_prob = -0.5 * (x - mean) ** 2 - HALF_LOG_2PI
     return log_prob.sum(dim=tuple(range(-event_dims, 0))) if event_dims else log_prob
 
 
+@float32
 def diag_gaussian_kl(mean1: torch.Tensor, std1: torch.Tensor, mean2: torch.Tensor,
                      std2: torch.Tensor) -> torch.Tensor:
     """KL(N(mean1, std1) || N(mean2, std2)) summed over the last dim."""
@@ -30,15 +53,17 @@ def diag_gaussian_kl(mean1: torch.Tensor, std1: torch.Tensor, mean2: torch.Tenso
     return 0.5 * (var_ratio + mahalanobis - 1 - torch.log(var_ratio)).sum(-1)
 
 
+@float32
 def diag_gaussian_entropy(std: torch.Tensor) -> torch.Tensor:
     return (0.5 + HALF_LOG_2PI + torch.log(std)).sum(-1)
 
 
 class TanhNormal:
-    """Independent Normal(mean, std) over the last dim pushed through tanh (the Dreamer actor)."""
+    """Independent Normal(mean, std) over the last dim pushed through tanh (the Dreamer actor); in
+    float32 even under bfloat16 autocast (its pointwise operations then stay float32)."""
 
     def __init__(self, mean: torch.Tensor, std: torch.Tensor):
-        self.mean, self.std = mean, std  # (*B, A)
+        self.mean, self.std = mean.float(), std.float()  # (*B, A); no copy when already float32
 
     def rsample(self, shape: tuple[int, ...] = ()) -> torch.Tensor:
         noise = torch.randn(shape + self.mean.shape, dtype=self.mean.dtype, device=self.mean.device)

@@ -1,0 +1,25 @@
+import shutil
+
+from pipeline import experiments
+from pipeline.cli import make_executor, parse
+from tests.pipeline.conftest import TINY_EXPERIMENT
+
+
+def slurm_executor(configs, store, monkeypatch, *flags):
+    monkeypatch.setattr(shutil, "which", lambda name: f"/usr/bin/{name}")  # no cluster needed to build jobs
+    configs("tiny", TINY_EXPERIMENT)
+    args = parse(["run", "tiny", "--executor", "slurm", "--results", str(store.root), *flags])
+    return args, make_executor(args, experiments.load("tiny"), store)
+
+
+def test_a_slurm_job_that_holds_a_gpu_trains_on_cuda(configs, store, monkeypatch):
+    args, executor = slurm_executor(configs, store, monkeypatch, "--gpus-per-node", "1", "--cpus-per-task", "8")
+    assert args.device == "auto"  # the default everywhere
+    job = executor.prepare({"key": "k", "kind": "train", "payload": {}, "device": args.device})
+    assert job["device"] == "cuda" and job["threads"] == 8
+    assert executor.prepare({"key": "k", "device": "cpu"})["device"] == "cpu"  # an explicit choice stays
+
+
+def test_a_slurm_job_without_gpus_keeps_the_device_it_was_given(configs, store, monkeypatch):
+    args, executor = slurm_executor(configs, store, monkeypatch)
+    assert executor.prepare({"key": "k", "device": args.device})["device"] == "auto"
