@@ -1,0 +1,37 @@
+import subprocess
+import sys
+
+import pytest
+
+from pipeline.cli import main
+from tests.pipeline.conftest import TINY_EXPERIMENT
+
+HEAVY = ("torch", "matplotlib", "scipy", "pandas", "dm_control", "hydra")
+
+
+def imported_by(*args: str, env=None) -> set[str]:
+    """The heavy modules a pipeline command imports, in a fresh interpreter."""
+    code = ("import sys\nfrom pipeline.cli import main\ncode = main(sys.argv[1:])\n"
+            f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))\nsys.exit(code)")
+    done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return set(eval(done.stdout.strip().splitlines()[-1]))
+
+
+def test_commands_that_train_nothing_import_neither_torch_nor_the_plotting_stack(configs, store):
+    import os
+
+    configs("tiny", TINY_EXPERIMENT)
+    env = {**os.environ, "TIA_CACHE_DIR": str(store.root.parent / "cache")}
+    folders = ["--results", str(store.root), "--figures", str(store.figures)]
+    assert imported_by("list", env=env) <= {"hydra"}  # composes every experiment once, into the cache
+    for command in (["list"], ["status", "tiny", *folders], ["run", "tiny", "--dry-run", *folders]):
+        assert imported_by(*command, env=env) == set(), command  # cached compositions: not even Hydra
+
+
+@pytest.mark.parametrize("flag", ["-m", "--multirun", "--cfg"])
+def test_hydra_flags_are_refused_with_what_to_do(flag, capsys):
+    with pytest.raises(SystemExit) as error:
+        main(["run", "mini_manyworld", flag, "method=tia,dreamer"])
+    assert error.value.code == 2
+    assert f"'{flag}' is a Hydra flag of single runs" in capsys.readouterr().err
