@@ -1,5 +1,5 @@
 # The paper's own numbers: Fu, Yang, Agrawal, Jaakkola, "Learning Task Informed Abstractions",
-# ICML 2021 (shared/paper/tia_icml2021.tex). Each entry says where in the paper it stands.
+# ICML 2021 (arXiv 2106.15612). Each entry says where in the paper it stands.
 # These are shown BESIDE this project's numbers in the rendered tables, never instead of them;
 # no other file of the project carries a paper number.
 
