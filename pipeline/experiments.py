@@ -75,7 +75,6 @@ class Run:
 
     cell: str  # stable id of the cell, e.g. "method=tia,env.distractors=1"
     seed: int
-    overrides: list[str]  # the Hydra overrides that compose its config
     config: dict[str, Any]  # resolved and validated
     key: str
     labels: dict[str, Any]
@@ -260,7 +259,7 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
             cell_config = compose(overrides) if table else config
             for seed in seeds:  # the seed is a plain top-level key: no need to compose again
                 config = {**cell_config, "seed": seed}
-                runs.append(Run(cell_id(cell), seed, [*overrides, f"seed={seed}"], config, run_key(from_dict(config)),
+                runs.append(Run(cell_id(cell), seed, config, run_key(from_dict(config)),
                                 labels(config, seed), dict(cell)))
         except ConfigError as error:
             raise ExperimentError(f"experiment '{name}', cell {cell_id(cell)}: {error}") from None

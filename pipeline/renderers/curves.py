@@ -8,6 +8,7 @@ import io
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from tia.models import HALF_LOG_2PI
 from tia.rundir import atomic_write_bytes, atomic_write_json
 
 from pipeline.renderers import Context, register
@@ -167,7 +168,7 @@ def fig8(ctx: Context) -> list[Path]:
             ax.plot(stats["step"], stats["mean"], label=name)
             ax.fill_between(stats["step"], stats["mean"] - stats["std"].fillna(0),
                             stats["mean"] + stats["std"].fillna(0), alpha=0.2)
-        ax.axhline(0.919, color="grey", linestyle=":", linewidth=1, label="lower bound 0.919")
+        ax.axhline(HALF_LOG_2PI, color="grey", linestyle=":", linewidth=1, label=f"lower bound {HALF_LOG_2PI:.3f}")
         ax.set_title(_panel_title(key, panel, rows))
         ax.set_xlabel("env steps")
         ax.set_ylabel("reward NLL, -ln p(r)")

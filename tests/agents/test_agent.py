@@ -1,5 +1,6 @@
 import copy
 
+import numpy as np
 import pytest
 import torch
 
@@ -43,11 +44,29 @@ def test_same_seed_same_update(method):
 
 
 def test_policy_explores_in_training_and_not_in_evaluation():
-    agent = small_agent("dreamer", "agent.eval_samples=8")
+    from tia.models.distributions import TanhNormal
+
+    agent = small_agent("dreamer")
     obs = random_batch().obs[0, 0].add(0.5).mul(255).to(torch.uint8).numpy()
     action, state = agent.act(obs, agent.initial_policy_state(), explore=True)
     assert action.shape == (2,) and abs(action).max() <= 1
     assert state.latent.deter.shape == (1, agent.world_model.task.rssm.deter_size)
+    # A narrow actor centred on 0.2, whatever the state: what each mode does with it shows alone.
+    agent.behavior.actor.forward = lambda feat: TanhNormal(torch.full((len(feat), 2), 0.2),
+                                                           torch.full((len(feat), 2), 0.01))
+
+    def actions(explore: bool) -> np.ndarray:
+        drawn = []
+        for seed in range(50):
+            torch.manual_seed(seed)
+            drawn.append(agent.act(obs, agent.initial_policy_state(), explore=explore)[0])
+        return np.stack(drawn)
+
+    exploring, evaluating = actions(explore=True), actions(explore=False)
+    # Exploring adds Gaussian noise (agent.expl_amount = 0.3) to a sample; evaluating takes the most
+    # likely of many samples: close to tanh(0.2) every time.
+    assert 0.2 < exploring.std(0).min() < 0.4
+    np.testing.assert_allclose(evaluating, np.tanh(0.2), atol=0.01)
     torch.manual_seed(1)
     a, _ = agent.act(obs, agent.initial_policy_state(), explore=False)
     torch.manual_seed(1)

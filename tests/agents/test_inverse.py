@@ -14,5 +14,6 @@ def test_original_target_is_the_action_into_s_t_and_corrected_the_one_after():
 def test_inverse_model_has_no_decoder_and_learns_the_inverse_loss():
     agent = small_agent("inverse")
     assert not any("decoder" in name for name, _ in agent.named_parameters())
-    metrics = agent.update(random_batch())
-    assert metrics["inverse_loss"] > 0 and "image_loss" not in metrics
+    losses = [float(agent.update(random_batch())["inverse_loss"]) for _ in range(15)]
+    assert "image_loss" not in agent.update(random_batch())
+    assert losses[-1] < losses[0] - 0.1  # fitting one batch: the action predictions improve

@@ -42,11 +42,13 @@ def test_adversary_is_never_moved_by_the_distractor_loss():
 
 
 def test_adversary_is_fitted_on_its_own_reward_loss():
+    unfitted = small_agent("tia", "method.adversary_iters=0").update(random_batch())["adversary_reward_loss"]
     agent = small_agent("tia", "method.adversary_iters=5")
     before = params(agent.world_model.adversary)
     metrics = agent.update(random_batch())
     assert differ(params(agent.world_model.adversary), before)
-    assert metrics["adversary_reward_loss"] > 0
+    # Same weights and batch, five Adam steps on its reward NLL: the NLL it reports is lower.
+    assert metrics["adversary_reward_loss"] < unfitted
 
 
 def test_distractor_model_receives_the_adversarial_term():

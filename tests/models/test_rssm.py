@@ -10,7 +10,7 @@ def test_observe_shapes_and_state_fields():
     for state in (post, prior):
         assert state.mean.shape == state.std.shape == state.stoch.shape == (3, 4, 5)
         assert state.deter.shape == (3, 4, 7)
-        assert (state.std > 0.1).all()
+        assert (state.stoch != state.mean).all()  # a sample of the state, not its mean
     torch.testing.assert_close(post.deter, prior.deter)  # the posterior keeps the prior's deter
     assert RSSM.feat(post).shape == (3, 4, 12)
 

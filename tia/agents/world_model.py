@@ -10,7 +10,8 @@ from torch import nn
 
 from tia.agents.optim import OptimGroup, Optimizers
 from tia.config import AgentConfig
-from tia.models.distributions import HALF_LOG_2PI, diag_gaussian_entropy, unit_normal_log_prob
+from tia.models import HALF_LOG_2PI
+from tia.models.distributions import diag_gaussian_entropy, unit_normal_log_prob
 from tia.models.networks import MLP, ConvEncoder
 from tia.models.rssm import RSSM, State
 

@@ -13,9 +13,10 @@ from typing import Callable, TypeVar
 import torch
 import torch.nn.functional as F
 
+from tia.models import HALF_LOG_2PI
+
 Fn = TypeVar("Fn", bound=Callable)
 
-HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
 #: TF-probability's tanh bijector clips |y| to this before atanh.
 TANH_CLIP = 0.99999997
 
@@ -83,6 +84,3 @@ class TanhNormal:
         best = self.log_prob(draws).argmax(0)  # (*B,)
         return torch.gather(draws, 0, best[None, ..., None].expand(1, *draws.shape[1:])).squeeze(0)
 
-    def entropy(self, samples: int) -> torch.Tensor:
-        """Monte-Carlo entropy estimate (logging only)."""
-        return -self.log_prob(self.rsample((samples,))).mean(0)
