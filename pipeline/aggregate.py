@@ -22,9 +22,11 @@ import pandas as pd
 from tia.rundir import (DONE, PROVENANCE, RunDirError, atomic_write_json, atomic_write_text, is_done, read_json,
                         read_metrics)
 
+from tia.returns import mean_std
+
 from pipeline import dag
 from pipeline.experiments import Experiment
-from pipeline.stats import iqm_confidence_interval, mean_std
+from pipeline.stats import iqm_confidence_interval
 from pipeline.store import Store
 
 RERUN_ADVICE = "restore it from a backup, or delete the run directory to train it again"
@@ -77,9 +79,11 @@ def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[st
                                             "run": node.payload.get("run"), "policy": node.payload.get("policy"),
                                             "env": node.payload["env"], "episodes": node.payload["episodes"],
                                             "path": str(store.eval_path(node.key))}
-        for metric, field in (("return", "mean"), ("return_std", "std")):
+        # The std over episodes is recomputed from the returns: one definition (tia.returns) for
+        # every number of a table, whichever learner version wrote the evaluation.
+        for metric, value in zip(("return", "return_std"), mean_std(result["returns"])):
             rows.append({**labels, "source": source, "eval": node.payload["name"], "step": step,
-                         "metric": metric, "value": result[field]})
+                         "metric": metric, "value": value})
     frame = pd.DataFrame(rows, columns=COLUMNS)
     return frame, sources
 

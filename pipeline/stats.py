@@ -1,6 +1,7 @@
 """Statistics of the paper's tables and text, and of modern RL reporting.
 
-* :func:`mean_std`: mean and sample standard deviation (ddof 1) over seeds, as the tables report;
+(The mean and sample std of the tables are ``tia.returns.mean_std``, shared with ``tia.evaluate``.)
+
 * :func:`welch_t_test`: Welch's unequal-variance t-test between two methods (the appendix's t, p);
 * :func:`iqm` and :func:`iqm_confidence_interval`: interquartile mean over runs, with a seeded
   stratified bootstrap (runs resampled within each task) percentile interval.
@@ -12,14 +13,6 @@ import math
 from typing import Sequence
 
 import numpy as np
-
-
-def mean_std(values: Sequence[float]) -> tuple[float, float]:
-    """Mean and sample std (ddof = 1; 0 for a single value)."""
-    array = np.asarray(values, dtype=float)
-    if array.size == 0:
-        return math.nan, math.nan
-    return float(array.mean()), float(array.std(ddof=1)) if array.size > 1 else 0.0
 
 
 def welch_t_test(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:

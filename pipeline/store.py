@@ -75,9 +75,9 @@ class Store:
             return f"{path} is not valid JSON ({error})"
         if not isinstance(value, dict):
             return f"{path} holds no evaluation object"
-        numbers = [value.get(k) for k in ("mean", "std")] + list(value.get("returns") or [None])
+        numbers = [value.get("mean"), *(value.get("returns") or [None])]
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in numbers):
-            return f"{path} lacks its returns, mean or std"
+            return f"{path} lacks its returns or their mean"
         return None
 
     def read_eval(self, key: str) -> dict[str, Any] | None:

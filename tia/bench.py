@@ -5,7 +5,8 @@ updates per second, the seconds of one whole training step (replay sampling, the
 device, the update and the read of its metrics, as the trainer runs a phase), the achieved
 GFLOP/s of the update (FLOPs counted by torch's flop counter) beside the GFLOP/s of a large fp32
 matrix multiply on the same threads in the same process (the practical limit), the env steps per
-second of collection (env + rendering + policy), and the peak resident memory. Every configuration runs in a fresh subprocess so that its peak memory is its own.
+second of collection (env + rendering + policy), and the peak resident memory. Every
+configuration runs in a fresh subprocess so that its peak memory is its own.
 
     python -m tia.bench                       # Dreamer and TIA at the ManyWorld and DMC sizes, CPU (and CUDA if present)
     python -m tia.bench --sizes manyworld --methods dreamer,tia,inverse --batch 16x32 --repeats 5

@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 import yaml
 
@@ -33,6 +32,7 @@ from tia.agents.agent import Agent
 from tia.config import Config, ConfigError, EnvConfig, compose, from_dict, hydra_flags, to_dict
 from tia.envs import make_env
 from tia.envs.policies import SCRIPTED_POLICIES, Policy
+from tia.returns import mean_std
 from tia.rollout import EVALUATION_EPISODES, AgentPolicy, derive_seed, episode_return, run_episode
 from tia.rundir import RunDirError, atomic_write_json, is_done, load_checkpoint, os_error_message, read_config
 from tia.train import select_device
@@ -46,9 +46,10 @@ class Returns:
     env_info: dict[str, Any]  # the env's provenance, e.g. the videos of a video background
 
     def summary(self) -> dict[str, Any]:
-        """Returns with their mean and population std over the episodes (the evaluation JSON)."""
-        return {"returns": self.returns, "mean": float(np.mean(self.returns)), "std": float(np.std(self.returns)),
-                "episodes": len(self.returns), "env_info": self.env_info}
+        """Returns with their mean and sample std over the episodes (the evaluation JSON)."""
+        mean, std = mean_std(self.returns)
+        return {"returns": self.returns, "mean": mean, "std": std, "episodes": len(self.returns),
+                "env_info": self.env_info}
 
 
 def _with_env(config: Config, env_overrides: dict[str, Any]) -> Config:
@@ -183,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {os_error_message(error)}", file=sys.stderr)
         return 2
     summary = result.summary()
-    print(f"return {summary['mean']:.1f} +/- {summary['std']:.1f} (std over episodes) over {summary['episodes']} "
+    print(f"return {summary['mean']:.1f} +/- {summary['std']:.1f} (sample std over episodes) over {summary['episodes']} "
           "episodes: " + " ".join(f"{r:.1f}" for r in result.returns))
     return 0
 

@@ -8,12 +8,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from tia.config import config_dir
+from tia.returns import mean_std
 from tia.rundir import atomic_write_json, atomic_write_text
 
 from pipeline import dag
 from pipeline.experiments import lambda_entries
 from pipeline.renderers import Context, register
-from pipeline.stats import mean_std, welch_t_test
+from pipeline.stats import welch_t_test
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -158,9 +159,9 @@ def transfer_table(ctx: Context, paper_id: str, column_keys: tuple[str, ...], gr
         if extra:
             label = _column_label(dict(zip(("method", *column_keys), column)), column_keys)
             settings.append(f"{label}: {', '.join(f'{k}={v}' for k, v in extra.items())}")
-    caption = (f"{title} Ours: mean ± std over seeds of each run's mean return over "
+    caption = (f"{title} Ours: mean ± sample std over seeds of each run's mean return over "
                f"{', '.join(f'{e.episodes} {e.name}' for e in experiment.evaluations)} episodes "
-               f"(references: mean ± std over episodes); [paper] = the paper's value. {_budget_caption(ctx)}"
+               f"(references: mean ± sample std over episodes); [paper] = the paper's value. {_budget_caption(ctx)}"
                + (f"; per column: {'; '.join(settings)}" if settings else "") + ".")
     return write_table(ctx, paper_id, header, rows, caption, provenance)
 

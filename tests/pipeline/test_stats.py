@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.stats import iqm, iqm_confidence_interval, mean_std, welch_t_test
+from pipeline.stats import iqm, iqm_confidence_interval, welch_t_test
+from tia.returns import mean_std
 
 
 def test_mean_and_sample_std():
