@@ -88,10 +88,15 @@ def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[st
     return frame, sources
 
 
+def final_returns(frame: pd.DataFrame) -> pd.DataFrame:
+    """The rows of the runs' final evaluations (one return per run and evaluation env)."""
+    return frame[(frame["source"] == "eval") & (frame["metric"] == "return")]
+
+
 def summary(frame: pd.DataFrame, seeds: int) -> pd.DataFrame:
     """Final returns per cell and evaluation: n/N seeds, mean +/- std over seeds, and the interquartile
     mean of the runs with its seeded stratified-bootstrap 95 % interval (strata: tasks)."""
-    finals = frame[(frame["source"] == "eval") & (frame["metric"] == "return")]
+    finals = final_returns(frame)
     rows = []
     for (cell, name), part in finals.groupby(["cell", "eval"], sort=False):
         mean, std = mean_std(part["value"].tolist())

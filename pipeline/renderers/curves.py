@@ -4,46 +4,17 @@ number of videos (Fig. 9b)."""
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from tia.models import HALF_LOG_2PI
-from tia.rundir import atomic_write_bytes, atomic_write_json
 
 from pipeline.renderers import Context, register
-from pipeline.renderers.tables import METHOD_NAMES, first_evaluation_returns
+from pipeline.renderers.common import (COLOURS, METHOD_NAMES, first_evaluation_returns, mean_band, panel_key, pyplot,
+                                       save_figure)
 
 if TYPE_CHECKING:
     import pandas as pd
-
-COLOURS = {"tia": "tab:red", "dreamer": "tab:blue", "inverse": "tab:green"}
-
-
-def pyplot():
-    """matplotlib.pyplot on the file-only Agg backend, imported when a figure is drawn (importing it
-    costs most of a second, which commands that draw nothing should not pay)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def save_figure(ctx: Context, paper_id: str, figure, provenance: dict[str, Any]) -> list[Path]:
-    out = ctx.out_dir
-    paths = []
-    for suffix in ("png", "pdf"):
-        buffer = io.BytesIO()
-        # No creation date in the PDF: the same data renders to the same bytes.
-        metadata = {"CreationDate": None} if suffix == "pdf" else {}
-        figure.savefig(buffer, format=suffix, dpi=150, bbox_inches="tight", metadata=metadata)
-        atomic_write_bytes(out / f"{paper_id}.{suffix}", buffer.getvalue())
-        paths.append(out / f"{paper_id}.{suffix}")
-    pyplot().close(figure)
-    atomic_write_json(out / f"{paper_id}.json", provenance)
-    return paths + [out / f"{paper_id}.json"]
 
 
 def panel_grid(panels: int, columns: int = 5) -> tuple[Any, list[Any]]:
@@ -55,11 +26,6 @@ def panel_grid(panels: int, columns: int = 5) -> tuple[Any, list[Any]]:
     for ax in flat[panels:]:
         ax.set_visible(False)
     return fig, flat[:panels]
-
-
-def _panel_key(frame: pd.DataFrame) -> str:
-    """What distinguishes the panels of a curve figure: the DMC task, else the distractor count."""
-    return "task" if frame["task"].notna().any() else "distractors"
 
 
 def _panel_title(key: str, value: Any, rows: pd.DataFrame) -> str:
@@ -94,7 +60,7 @@ def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, title: s
     """One panel per task (or distractor count), one curve per training condition; ``select`` keeps
     the rows whose columns have the given values (Fig. 10: Dreamer only)."""
     frame = _select(ctx.frame[(ctx.frame["source"] == "train") & (ctx.frame["metric"] == metric)], select)
-    key = _panel_key(frame)
+    key = panel_key(frame)
     panels = list(dict.fromkeys(frame[key].dropna()))
     fig, axes = panel_grid(len(panels))
     provenance: dict[str, Any] = {"metric": metric, "select": select or {}, "panels": {}}
@@ -103,12 +69,9 @@ def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, title: s
         provenance["panels"][str(panel)] = {}
         keys = _line_keys(rows)
         for values, part in rows.groupby(keys, sort=False, dropna=False):
-            stats = part.groupby("step")["value"].agg(["mean", "std", "count"]).reset_index()
             colour = COLOURS.get(values[0]) if len(keys) == 1 else None
             label = _line_label(keys, values)
-            ax.plot(stats["step"], stats["mean"], label=f"{label} (n={part['run'].nunique()})", color=colour)
-            ax.fill_between(stats["step"], stats["mean"] - stats["std"].fillna(0),
-                            stats["mean"] + stats["std"].fillna(0), alpha=0.2, color=colour)
+            mean_band(ax, part, f"{label} (n={part['run'].nunique()})", color=colour)
             provenance["panels"][str(panel)][label] = sorted(part["run"].dropna().unique().tolist())
         ax.set_title(_panel_title(key, panel, rows))
         ax.set_xlabel("env steps")
@@ -157,17 +120,14 @@ def fig8(ctx: Context) -> list[Path]:
                "mean_predictor_loss": "mean predictor"}
     frame = frame[frame["metric"].isin(metrics)].copy()
     frame["metric"] = frame["metric"].map(metrics)
-    key = _panel_key(frame)
+    key = panel_key(frame)
     panels = list(dict.fromkeys(frame[key].dropna()))
     fig, axes = panel_grid(len(panels))
     provenance: dict[str, Any] = {"panels": {}}
     for ax, panel in zip(axes, panels):
         rows = frame[frame[key] == panel]
         for name, part in rows.groupby("metric", sort=False):
-            stats = part.groupby("step")["value"].agg(["mean", "std"]).reset_index()
-            ax.plot(stats["step"], stats["mean"], label=name)
-            ax.fill_between(stats["step"], stats["mean"] - stats["std"].fillna(0),
-                            stats["mean"] + stats["std"].fillna(0), alpha=0.2)
+            mean_band(ax, part, name)
         ax.axhline(HALF_LOG_2PI, color="grey", linestyle=":", linewidth=1, label=f"lower bound {HALF_LOG_2PI:.3f}")
         ax.set_title(_panel_title(key, panel, rows))
         ax.set_xlabel("env steps")

@@ -8,8 +8,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.renderers import Context, register
-from pipeline.renderers.curves import pyplot, save_figure
-from pipeline.renderers.tables import METHOD_NAMES
+from pipeline.renderers.common import METHOD_NAMES, pyplot, save_figure
 
 PANELS = {"dreamer": [("observation", "observation"), ("reconstruction", "Dreamer reconstruction")],
           "tia": [("observation", "observation"), ("joint", "TIA joint"), ("task", "TIA task model"),

@@ -12,15 +12,15 @@ from tia.returns import mean_std
 from tia.rundir import atomic_write_json, atomic_write_text
 
 from pipeline import dag
+from pipeline.aggregate import final_returns
 from pipeline.experiments import lambda_entries
 from pipeline.renderers import Context, register
+from pipeline.renderers.common import METHOD_NAMES, first_evaluation_returns, panel_key
 from pipeline.stats import welch_t_test
 
 if TYPE_CHECKING:
     import pandas as pd
 
-METHOD_NAMES = {"dreamer": "Dreamer", "tia": "TIA", "inverse": "Dreamer-Inverse", "random": "Random policy",
-                "servo": "Servo policy"}
 BACKGROUND_NAMES = {"none": "No Bg", "video": "Video", "noise": "Noise"}
 EVAL_NAMES = {"in_domain": "In-domain", "transfer": "Transfer"}
 
@@ -53,7 +53,7 @@ def write_table(ctx: Context, paper_id: str, header: list[str], rows: list[list[
 
 
 def _has_evals(ctx: Context) -> bool:
-    return not _final_returns(ctx.frame).empty
+    return not final_returns(ctx.frame).empty
 
 
 def _column_label(labels: dict[str, Any], keys: tuple[str, ...]) -> str:
@@ -96,7 +96,7 @@ def _reference(frame: pd.DataFrame, policy: str, eval_name: str, env: dict[str, 
 def transfer_table(ctx: Context, paper_id: str, column_keys: tuple[str, ...], group_key: str | None,
                    title: str) -> list[Path]:
     experiment, frame = ctx.experiment, ctx.frame
-    evals = frame[(frame["source"] == "eval") & (frame["metric"] == "return")]
+    evals = final_returns(frame)
     paper = {(c["method"], *(c.get(k) for k in column_keys), c.get(group_key) if group_key else None, c["eval"]):
              (c["mean"], c["std"]) for c in (ctx.reference(paper_id) or {}).get("cells", [])}
     eval_keys = {(v["run"], v["name"]): k for k, v in ctx.sources.get("evaluations", {}).items() if v.get("run")}
@@ -192,26 +192,15 @@ def table2(ctx: Context) -> list[Path]:
                         "sha256": hashlib.sha256((config_dir() / "lambdas.yaml").read_bytes()).hexdigest()})
 
 
-def _final_returns(frame: pd.DataFrame) -> pd.DataFrame:
-    return frame[(frame["source"] == "eval") & (frame["metric"] == "return")]
-
-
-def first_evaluation_returns(ctx: Context) -> pd.DataFrame:
-    """The runs' final returns on the experiment's first evaluation (in-domain)."""
-    first = ctx.experiment.evaluations[0].name if ctx.experiment.evaluations else "in_domain"
-    finals = _final_returns(ctx.frame)
-    return finals[finals["eval"] == first]
-
-
 @register("text_ttest", "Welch's t-test, TIA vs Dreamer, final in-domain returns per task", "table",
           "final in-domain evaluations of TIA and Dreamer runs on the same tasks",
-          lambda ctx: _final_returns(ctx.frame)["method"].isin(["tia"]).any()
-          and _final_returns(ctx.frame)["method"].isin(["dreamer"]).any())
+          lambda ctx: final_returns(ctx.frame)["method"].isin(["tia"]).any()
+          and final_returns(ctx.frame)["method"].isin(["dreamer"]).any())
 def text_ttest(ctx: Context) -> list[Path]:
     """TIA against Dreamer trained in the same condition (task or distractor count, and background):
     a Dreamer without background is never pooled with one trained on video."""
     finals = first_evaluation_returns(ctx)
-    key = "task" if finals["task"].notna().any() else "distractors"
+    key = panel_key(finals)
     paper = {c["task"]: c for c in (ctx.reference("text_ttest") or {}).get("cells", [])}
     rows, provenance = [], {}
     for (group, background), part in finals.groupby([key, "background"], sort=False, dropna=False):

@@ -1,0 +1,68 @@
+"""What the renderers share: names and colours of methods, the long table's final returns, the
+panel rule of curve figures, the mean-and-band curve, and how a figure is saved."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from tia.rundir import atomic_write_bytes, atomic_write_json
+
+from pipeline.aggregate import final_returns
+from pipeline.renderers import Context
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+METHOD_NAMES = {"dreamer": "Dreamer", "tia": "TIA", "inverse": "Dreamer-Inverse", "random": "Random policy",
+                "servo": "Servo policy"}
+COLOURS = {"tia": "tab:red", "dreamer": "tab:blue", "inverse": "tab:green"}
+
+
+def pyplot():
+    """matplotlib.pyplot on the file-only Agg backend, imported when a figure is drawn (importing it
+    costs most of a second, which commands that draw nothing should not pay)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(ctx: Context, paper_id: str, figure, provenance: dict[str, Any]) -> list[Path]:
+    out = ctx.out_dir
+    paths = []
+    for suffix in ("png", "pdf"):
+        buffer = io.BytesIO()
+        # No creation date in the PDF: the same data renders to the same bytes.
+        metadata = {"CreationDate": None} if suffix == "pdf" else {}
+        figure.savefig(buffer, format=suffix, dpi=150, bbox_inches="tight", metadata=metadata)
+        atomic_write_bytes(out / f"{paper_id}.{suffix}", buffer.getvalue())
+        paths.append(out / f"{paper_id}.{suffix}")
+    pyplot().close(figure)
+    atomic_write_json(out / f"{paper_id}.json", provenance)
+    return paths + [out / f"{paper_id}.json"]
+
+
+def panel_key(frame: pd.DataFrame) -> str:
+    """What tells the panels (and t-test rows) apart: the DMC task, else the distractor count."""
+    return "task" if frame["task"].notna().any() else "distractors"
+
+
+def first_evaluation_returns(ctx: Context) -> pd.DataFrame:
+    """The runs' final returns on the experiment's first evaluation (in-domain)."""
+    first = ctx.experiment.evaluations[0].name if ctx.experiment.evaluations else "in_domain"
+    finals = final_returns(ctx.frame)
+    return finals[finals["eval"] == first]
+
+
+def mean_band(ax, rows: pd.DataFrame, label: str, **style: Any) -> pd.DataFrame:
+    """The mean over runs per step as a line and one (sample) std either side as a band; returns
+    the per-step statistics."""
+    stats = rows.groupby("step")["value"].agg(["mean", "std", "count"]).reset_index()
+    ax.plot(stats["step"], stats["mean"], label=label, **style)
+    ax.fill_between(stats["step"], stats["mean"] - stats["std"].fillna(0), stats["mean"] + stats["std"].fillna(0),
+                    alpha=0.2, **style)
+    return stats
