@@ -19,13 +19,13 @@ from typing import Any
 
 import pandas as pd
 
+from tia.returns import mean_std
 from tia.rundir import (DONE, PROVENANCE, RunDirError, atomic_write_json, atomic_write_text, is_done, read_json,
                         read_metrics)
 
-from tia.returns import mean_std
-
 from pipeline import dag
 from pipeline.experiments import Experiment
+from pipeline.jobs import EVAL, TRAIN
 from pipeline.stats import iqm_confidence_interval
 from pipeline.store import Store
 
@@ -63,26 +63,27 @@ def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[st
                 rows.append({**labels, "source": "train", "eval": None, "step": line["env_step"],
                              "metric": metric, "value": float(value)})
     for node in dag.build(experiment):
-        result = None if node.kind == dag.TRAIN else store.read_eval(node.key)
+        result = None if node.kind == TRAIN else store.read_eval(node.key)
         if result is None:
             continue
-        if node.kind == dag.EVAL:  # labelled by the training condition; the eval column names the env
-            run = experiment.run_by_key()[node.payload["run"]]
+        if node.kind == EVAL:  # labelled by the training condition; the eval column names the env
+            run = experiment.run_by_key()[node.payload.run]
             labels = {**base, "cell": run.cell, **run.labels, "run": run.key, "stage": node.key}
-            step, source = run.config["budget"]["steps"], "eval"
+            step, source = run.config.budget.steps, "eval"
         else:  # labelled by the env it was evaluated on
-            labels = {**base, "cell": f"policy={node.payload['policy']}", "method": node.payload["policy"],
-                      "seed": node.payload["episode_seed"], "run": None, "stage": node.key,
-                      **_env_labels(node.payload["env"])}
+            labels = {**base, "cell": f"policy={node.payload.policy}", "method": node.payload.policy,
+                      "seed": node.payload.episode_seed, "run": None, "stage": node.key,
+                      **_env_labels(node.payload.env)}
             step, source = 0, "reference"
-        sources["evaluations"][node.key] = {"kind": node.kind, "name": node.payload["name"],
-                                            "run": node.payload.get("run"), "policy": node.payload.get("policy"),
-                                            "env": node.payload["env"], "episodes": node.payload["episodes"],
+        sources["evaluations"][node.key] = {"kind": node.kind, "name": node.payload.name,
+                                            "run": getattr(node.payload, "run", None),
+                                            "policy": getattr(node.payload, "policy", None),
+                                            "env": node.payload.env, "episodes": node.payload.episodes,
                                             "path": str(store.eval_path(node.key))}
         # The std over episodes is recomputed from the returns: one definition (tia.returns) for
         # every number of a table, whichever learner version wrote the evaluation.
         for metric, value in zip(("return", "return_std"), mean_std(result["returns"])):
-            rows.append({**labels, "source": source, "eval": node.payload["name"], "step": step,
+            rows.append({**labels, "source": source, "eval": node.payload.name, "step": step,
                          "metric": metric, "value": value})
     frame = pd.DataFrame(rows, columns=COLUMNS)
     return frame, sources

@@ -23,8 +23,9 @@ from tia.config import SWEEP_HINT, ConfigError, config_dir
 from tia.rundir import RunDirError, atomic_write_bytes, os_error_message
 
 from pipeline import runner, stamps
-from pipeline.executors import DebugExecutor, Executor, LocalExecutor, SlurmExecutor, SlurmSettings
+from pipeline.executors import DebugExecutor, Executor, LocalExecutor
 from pipeline.experiments import Experiment, ExperimentError, available, load
+from pipeline.slurm import SLURM_FLAGS, SLURM_KEYS, SlurmExecutor, SlurmSettings
 from pipeline.store import Store
 
 # The presentation layer (pandas, matplotlib, scipy: about a second to import) is loaded only by
@@ -64,7 +65,7 @@ def cmd_list(args: argparse.Namespace) -> int:
         except ExperimentError as error:
             print(f"{name:<24} {'-':>5} {'-':>14}  invalid: {error}")
             continue
-        steps = sum(run.config["budget"]["steps"] for run in experiment.runs)
+        steps = sum(run.config.budget.steps for run in experiment.runs)
         print(f"{name:<24} {len(experiment.runs):>5} {steps:>14,}  {', '.join(experiment.outputs)}")
         if experiment.description:
             text = " ".join(experiment.description.split())
@@ -80,10 +81,13 @@ def slurm_settings(experiment: Experiment, args: argparse.Namespace) -> SlurmSet
     preset = config_dir() / "slurm" / f"{experiment.budget}.yaml"
     if preset.exists():
         values.update(yaml.safe_load(preset.read_text()) or {})
+        unknown = sorted(set(values) - set(SLURM_KEYS))
+        if unknown:
+            raise ExperimentError(f"{preset}: unknown key '{unknown[0]}'; valid keys: {', '.join(SLURM_KEYS)}")
     values.update(experiment.slurm)
-    for key in ("timeout_min", "cpus_per_task", "mem_gb", "gpus_per_node", "partition", "signal_delay_s"):
-        if getattr(args, key, None) is not None:
-            values[key] = getattr(args, key)
+    for flag in SLURM_FLAGS:
+        if getattr(args, flag.name, None) is not None:
+            values[flag.name] = getattr(args, flag.name)
     return SlurmSettings(**values)
 
 
@@ -209,9 +213,9 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--threads", type=int, default=0, help="local: torch threads per job (default 1)")
     run.add_argument("--keep-going", action="store_true", help="continue after a failed stage")
     run.add_argument("--device", default="auto", help="cpu, cuda, cuda:N or auto (CUDA when present; default)")
-    for flag, kind in (("--timeout-min", int), ("--cpus-per-task", int), ("--mem-gb", int),
-                       ("--gpus-per-node", int), ("--partition", str), ("--signal-delay-s", int)):
-        run.add_argument(flag, type=kind, default=None, help="slurm: per-job resource")
+    for flag in SLURM_FLAGS:
+        run.add_argument("--" + flag.name.replace("_", "-"), type=str if "str" in str(flag.type) else int,
+                         default=None, help=f"slurm: per job (default {flag.default})")
     status = sub.add_parser("status", help="done / running / failed / pending per stage", parents=[common])
     status.add_argument("experiment")
     status.add_argument("overrides", nargs="*")

@@ -7,51 +7,53 @@ import dataclasses
 from typing import Any
 
 from tia import LEARNER_VERSION
-from tia.config import first_difference, identity
+from tia.config import Config, first_difference, identity, to_dict
 from tia.rundir import has_checkpoint, is_done, read_metrics
 
 from pipeline.experiments import Evaluation, Experiment, digest
+from pipeline.jobs import TRAIN, EvalPayload, Payload, ReferencePayload, TrainPayload, kind_of
 from pipeline.store import Lock, Store
 
-TRAIN, EVAL, REFERENCE = "train", "evaluate", "reference"
 
-
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Node:
     key: str
-    kind: str  # train | evaluate | reference
     title: str  # what a human reads in --dry-run and status
     deps: list[str]
-    payload: dict[str, Any]  # what the worker needs to run it
+    payload: Payload  # what the worker needs to run it (pipeline.jobs)
     slot: str  # the node's place in the experiment, stable across config changes
 
+    @property
+    def kind(self) -> str:  # train | evaluate | reference
+        return kind_of(self.payload)
 
-def eval_env(run_config: dict[str, Any], evaluation: Evaluation) -> dict[str, Any]:
-    return {**run_config["env"], **evaluation.env}
+
+def eval_env(run_config: Config, evaluation: Evaluation) -> dict[str, Any]:
+    return {**to_dict(run_config)["env"], **evaluation.env}
 
 
 def build(experiment: Experiment) -> list[Node]:
     nodes: list[Node] = []
     references: dict[str, Node] = {}
     for run in experiment.runs:
-        nodes.append(Node(run.key, TRAIN, f"train {run.cell} seed={run.seed}", [],
-                          {"config": run.config}, f"train|{run.slot}"))
+        nodes.append(Node(run.key, f"train {run.cell} seed={run.seed}", [], TrainPayload(run.config),
+                          f"train|{run.slot}"))
         for evaluation in experiment.evaluations:
             env = eval_env(run.config, evaluation)
             # The run's own seed builds the env (an in-domain evaluation plays the training videos);
             # the experiment's evaluation seed draws the episodes, the same for every run and policy.
             spec = {"run": run.key, "env": env, "episodes": evaluation.episodes,
                     "episode_seed": experiment.evaluation_seed, "env_seed": run.seed}
-            nodes.append(Node(digest({"evaluate": spec, "learner": LEARNER_VERSION}), EVAL,
+            nodes.append(Node(digest({"evaluate": spec, "learner": LEARNER_VERSION}),
                               f"evaluate {run.cell} seed={run.seed} on {evaluation.name}", [run.key],
-                              {**spec, "name": evaluation.name}, f"eval|{evaluation.name}|{run.slot}"))
+                              EvalPayload(name=evaluation.name, **spec), f"eval|{evaluation.name}|{run.slot}"))
             for policy in experiment.references:
                 ref = {"policy": policy, "env": env, "episodes": evaluation.episodes,
                        "episode_seed": experiment.evaluation_seed, "env_seed": experiment.evaluation_seed}
                 key = digest({"reference": ref, "learner": LEARNER_VERSION})
                 if key not in references:
-                    references[key] = Node(key, REFERENCE, f"{policy} policy on {evaluation.name} ({_env_title(env)})",
-                                           [], {**ref, "name": evaluation.name},
+                    references[key] = Node(key, f"{policy} policy on {evaluation.name} ({_env_title(env)})", [],
+                                           ReferencePayload(name=evaluation.name, **ref),
                                            f"reference|{policy}|{evaluation.name}|{_env_title(env)}")
     return nodes + list(references.values())
 
@@ -97,7 +99,7 @@ def _why_changed(node: Node, previous: dict[str, Any]) -> str:
     if previous.get("learner") != LEARNER_VERSION:
         return f"learner changed ({previous.get('learner')} -> {LEARNER_VERSION})"
     if node.kind == TRAIN and "config" in previous:
-        old, new = identity(previous["config"]), identity(node.payload["config"])
+        old, new = identity(previous["config"]), identity(node.payload.config)
         diff = first_difference(old, new)
         return f"config changed ({diff[0]}: {diff[1]!r} -> {diff[2]!r})" if diff else "config changed"
     return "config changed (an input changed)"
@@ -106,5 +108,5 @@ def _why_changed(node: Node, previous: dict[str, Any]) -> str:
 def manifest_entry(node: Node) -> dict[str, Any]:
     entry: dict[str, Any] = {"key": node.key, "kind": node.kind, "learner": LEARNER_VERSION}
     if node.kind == TRAIN:
-        entry["config"] = node.payload["config"]
+        entry["config"] = to_dict(node.payload.config)
     return entry

@@ -40,13 +40,13 @@ from tia import LEARNER_VERSION
 from tia.config import Config, ConfigError, compose, config_dir, from_dict, identity, is_sweep
 from tia.envs.policies import SCRIPTED_POLICIES
 
+from pipeline.slurm import SLURM_KEYS
+
 GROUPS = ("method", "env", "model")
 EXPERIMENT_KEYS = ("description", "outputs", "budget", "seeds", "overrides", "grid", "cells", "conditions", "exclude",
                    "evaluations", "references", "evaluation_seed", "slurm")
 #: Keys of an experiment that a command-line ``key=value`` may change (the rest go to every run).
 EXPERIMENT_OVERRIDES = ("budget", "seeds", "evaluation_seed")
-SLURM_KEYS = ("timeout_min", "cpus_per_task", "mem_gb", "gpus_per_node", "partition", "signal_delay_s",
-              "max_num_timeout")
 LABEL_KEYS = {"method": ("method", "name"), "env": ("env", "name"), "task": ("env", "task"),
               "background": ("env", "background"), "num_videos": ("env", "num_videos"),
               "distractors": ("env", "distractors"),
@@ -75,7 +75,7 @@ class Run:
 
     cell: str  # stable id of the cell, e.g. "method=tia,env.distractors=1"
     seed: int
-    config: dict[str, Any]  # resolved and validated
+    config: Config  # resolved and validated
     key: str
     labels: dict[str, Any]
     cell_values: dict[str, Any] = dataclasses.field(default_factory=dict)  # the cell as the experiment wrote it
@@ -224,10 +224,11 @@ def run_key(config: Config) -> str:
     return digest({"config": identity(config), "learner": LEARNER_VERSION})
 
 
-def labels(config: dict[str, Any], seed: int) -> dict[str, Any]:
-    out: dict[str, Any] = {"seed": seed}
+def labels(config: Config) -> dict[str, Any]:
+    """The columns of a run's rows in the long table (None where its method or env has no such key)."""
+    out: dict[str, Any] = {"seed": config.seed}
     for label, (section, key) in LABEL_KEYS.items():
-        out[label] = config[section].get(key)
+        out[label] = getattr(getattr(config, section), key, None)
     return out
 
 
@@ -258,9 +259,8 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
             overrides = [*shared, *table, *keys, *run_overrides]
             cell_config = compose(overrides) if table else config
             for seed in seeds:  # the seed is a plain top-level key: no need to compose again
-                config = {**cell_config, "seed": seed}
-                runs.append(Run(cell_id(cell), seed, config, run_key(from_dict(config)),
-                                labels(config, seed), dict(cell)))
+                config = from_dict({**cell_config, "seed": seed})
+                runs.append(Run(cell_id(cell), seed, config, run_key(config), labels(config), dict(cell)))
         except ConfigError as error:
             raise ExperimentError(f"experiment '{name}', cell {cell_id(cell)}: {error}") from None
     evaluations = []
@@ -274,7 +274,7 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
     bad = [r for r in references if r not in SCRIPTED_POLICIES]
     if bad:
         raise ExperimentError(f"unknown reference policy '{bad[0]}'; valid choices: {', '.join(SCRIPTED_POLICIES)}")
-    if "servo" in references and any(r.config["env"]["name"] != "manyworld" for r in runs):
+    if "servo" in references and any(r.config.env.name != "manyworld" for r in runs):
         raise ExperimentError("the servo reference policy needs ManyWorld's true state; it has none on DMC")
     outputs = list(spec.get("outputs") or [])
     return Experiment(name, spec.get("description", ""), outputs, budget, seeds, runs, evaluations, references,

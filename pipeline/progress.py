@@ -21,11 +21,11 @@ import time
 from dataclasses import dataclass, field
 from typing import TextIO
 
-from tia.config import from_dict, planned_updates
+from tia.config import identity, planned_updates
 from tia.rundir import DONE, read_metrics
 
-from pipeline import dag
 from pipeline.dag import Node
+from pipeline.jobs import TRAIN
 from pipeline.store import Lock, Store
 
 HEARTBEAT_S = 300.0  # in a log, a line naming the running stages this often
@@ -48,16 +48,14 @@ class _TrainShape:
 
 
 def _train_shape(node: Node) -> _TrainShape:
-    config = node.payload["config"]
-    budget = from_dict(config).budget
-    cell = json.dumps({k: v for k, v in config.items() if k not in ("seed", "run_dir", "device", "threads")},
-                      sort_keys=True, default=str)
-    return _TrainShape(cell, planned_updates(budget, config["env"]["action_repeat"], config["env"]["time_limit"]),
-                       budget.steps)
+    config = node.payload.config
+    cell = json.dumps({k: v for k, v in identity(config).items() if k != "seed"}, sort_keys=True, default=str)
+    return _TrainShape(cell, planned_updates(config.budget, config.env.action_repeat, config.env.time_limit),
+                       config.budget.steps)
 
 
 def _eval_steps(node: Node) -> int:
-    return node.payload["episodes"] * node.payload["env"]["time_limit"]
+    return node.payload.episodes * node.payload.env["time_limit"]
 
 
 @dataclass
@@ -77,7 +75,7 @@ class Estimator:
 
     def timed(self, node: Node, seconds: float) -> None:
         """An evaluation stage finished after ``seconds``."""
-        if node.kind != dag.TRAIN:
+        if node.kind != TRAIN:
             self.eval_seconds.setdefault(node.kind, []).append((seconds, _eval_steps(node)))
 
     def train_progress(self, node: Node) -> tuple[float, float]:
@@ -115,14 +113,14 @@ class Estimator:
     def remaining(self, done: set[str], running: dict[str, float]) -> float | None:
         """Seconds until every stage is done, None before anything could be measured.
         ``running``: key -> the time the stage started."""
-        trains = [k for k, n in self.nodes.items() if n.kind == dag.TRAIN and (k in running or k in done)]
+        trains = [k for k, n in self.nodes.items() if n.kind == TRAIN and (k in running or k in done)]
         per_cell, per_update = self._train_totals(trains)
         measured = [s / n for pairs in self.eval_seconds.values() for s, n in pairs if n]
         now, left = time.time(), []
         for key, node in self.nodes.items():
             if key in done:
                 continue
-            if node.kind == dag.TRAIN:
+            if node.kind == TRAIN:
                 shape = self.shape(node)
                 if shape.cell in per_cell:
                     total = sum(per_cell[shape.cell]) / len(per_cell[shape.cell])
@@ -199,7 +197,7 @@ class Progress:
         parts = []
         for key in self.running:
             node = self.nodes[key]
-            if node.kind == dag.TRAIN:
+            if node.kind == TRAIN:
                 _, fraction = self.estimator.train_progress(node)
                 parts.append(f"{node.title} {fraction:.0%}")
             else:

@@ -11,8 +11,9 @@ from tia.rundir import atomic_write_json
 
 from pipeline import dag
 from pipeline.dag import Node
-from pipeline.executors import Executor, Outcome, SlurmExecutor
+from pipeline.executors import Executor, Outcome
 from pipeline.experiments import Experiment
+from pipeline.jobs import Job
 from pipeline.progress import Progress
 from pipeline.store import Lock, Store
 
@@ -60,15 +61,12 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
     nodes = {node.key: node for node, _, _ in rows}
     done = {node.key for node, state, _ in rows if state == "done"}
     failed: dict[str, str] = {}
-    if isinstance(executor, SlurmExecutor):
-        executor.bind(store)
+    executor.bind(store)
     locks: dict[str, Lock] = {}
     running: dict[str, Node] = {}
     waiting_elsewhere: set[str] = set()
     for node, state, _ in rows:  # jobs of an earlier pipeline process that are still in the queue
-        status = store.read_status(node.key)
-        if state == "running" and isinstance(executor, SlurmExecutor) and status.get("slurm_job"):
-            executor.adopt(node.key, status["slurm_job"])
+        if state == "running" and executor.follow(node.key, store.read_status(node.key)):
             running[node.key] = node
     progress = Progress(nodes, store, executor.capacity, done)
     for key in running:
@@ -104,9 +102,8 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
                 running[node.key] = node
                 store.write_status(node.key, state="queued", error=None, slurm_job=None)
                 progress.started(node)
-                batch.append({"key": node.key, "kind": node.kind, "payload": node.payload,
-                              "results": str(store.root.resolve()), "figures": str(store.figures.resolve()),
-                              "device": device})
+                batch.append(Job(node.key, node.payload, str(store.root.resolve()), str(store.figures.resolve()),
+                                 device))
             if batch:
                 executor.submit(batch)
             for outcome in executor.poll():

@@ -22,6 +22,7 @@ from tia.rundir import DONE, METRICS, PROVENANCE, atomic_write_json
 
 from pipeline import dag
 from pipeline.experiments import Experiment
+from pipeline.jobs import TRAIN
 from pipeline.store import PAPER_REFERENCE, Store
 
 STAMP = ".rendered.json"
@@ -52,7 +53,7 @@ def inputs_digest(experiment: Experiment, store: Store) -> str:
                                         "overrides": experiment.overrides}, sort_keys=True).encode())
     for node in dag.build(experiment):
         digest.update(node.key.encode())
-        if node.kind == dag.TRAIN:
+        if node.kind == TRAIN:
             run_dir = store.run_dir(node.key)
             paths = [run_dir / DONE, run_dir / METRICS, run_dir / PROVENANCE, *sorted((run_dir / "media").glob("*"))]
         else:

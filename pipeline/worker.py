@@ -7,61 +7,59 @@ and ``tia.evaluate.evaluate`` / ``evaluate_policy``. Executors call :func:`execu
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import sys
 import traceback
 from pathlib import Path
-from typing import Any, Callable
+from typing import Callable
 
 from tia.rundir import atomic_write_json
 
-from pipeline.dag import EVAL, REFERENCE, TRAIN
+from pipeline.jobs import EvalPayload, Job, TrainPayload
 from pipeline.store import Store
 
 
-def execute(job: dict[str, Any], should_stop: Callable[[], bool] | None = None) -> bool:
+def execute(job: Job, should_stop: Callable[[], bool] | None = None) -> bool:
     """Run a job; True when its output is complete, False when it stopped early (to be resumed).
     Failures are recorded in the stage's status and re-raised."""
-    store = Store.at(job["results"], job["figures"])
-    key, kind, payload = job["key"], job["kind"], job["payload"]
+    store = Store.at(job.results, job.figures)
+    key, payload = job.key, job.payload
     try:
-        if kind == TRAIN:
+        if isinstance(payload, TrainPayload):
             from tia.train import train
 
-            config = {**payload["config"], "threads": job.get("threads", 0), "device": job.get("device", "auto")}
+            config = dataclasses.replace(payload.config, threads=job.threads, device=job.device)
             store.run_dir(key).mkdir(parents=True, exist_ok=True)
-            store.write_status(key, state="running", kind=kind)
+            store.write_status(key, state="running", kind=job.kind)
             finished = train(config, store.run_dir(key), progress=False, should_stop=should_stop)
             store.write_status(key, state="done" if finished else "interrupted", error=None)
             return finished
-        if kind == EVAL:
+        if isinstance(payload, EvalPayload):
             from tia.evaluate import evaluate
 
-            if job.get("threads"):
+            if job.threads:
                 import torch
 
-                torch.set_num_threads(job["threads"])
-            result = evaluate(store.run_dir(payload["run"]), payload["env"], payload["episodes"],
-                              payload["episode_seed"], job.get("device", "auto"), payload["env_seed"])
-        elif kind == REFERENCE:
+                torch.set_num_threads(job.threads)
+            result = evaluate(store.run_dir(payload.run), payload.env, payload.episodes, payload.episode_seed,
+                              job.device, payload.env_seed)
+        else:
             from tia.config import env_from_dict
             from tia.evaluate import evaluate_policy
 
-            result = evaluate_policy(payload["policy"], env_from_dict(payload["env"]), payload["episodes"],
-                                     payload["episode_seed"], payload["env_seed"])
-        else:
-            raise ValueError(f"unknown job kind '{kind}'")
-        atomic_write_json(store.eval_path(key), {**payload, **result.summary(), "kind": kind})
+            result = evaluate_policy(payload.policy, env_from_dict(payload.env), payload.episodes,
+                                     payload.episode_seed, payload.env_seed)
+        atomic_write_json(store.eval_path(key), {**dataclasses.asdict(payload), **result.summary(), "kind": job.kind})
         return True
     except BaseException as error:
         if not isinstance(error, KeyboardInterrupt):
-            store.write_status(key, state="failed", kind=kind, error=traceback.format_exc())
+            store.write_status(key, state="failed", kind=job.kind, error=traceback.format_exc())
         raise
 
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
-    job = json.loads(Path(args[0]).read_text())
+    job = Job.from_json(Path(args[0]).read_text())
     try:
         execute(job)
     except Exception:  # recorded in the stage status; the exit code tells the executor

@@ -67,10 +67,10 @@ def _column_label(labels: dict[str, Any], keys: tuple[str, ...]) -> str:
 def _budget_caption(ctx: Context) -> str:
     experiment = ctx.experiment
     runs = ctx.sources.get("runs", {})
-    steps = sorted({r.config["budget"]["steps"] for r in experiment.runs})
+    steps = sorted({r.config.budget.steps for r in experiment.runs})
     updates = [v["updates"] for v in runs.values() if v.get("updates") is not None]
     wall = [v["wall_time_s"] for v in runs.values() if v.get("wall_time_s") is not None]
-    widths = sorted({r.config["model"]["width"] for r in experiment.runs})
+    widths = sorted({r.config.model.width for r in experiment.runs})
     text = (f"budget '{experiment.budget}': {', '.join(f'{s:,}' for s in steps)} env steps per run, "
             f"seeds {', '.join(map(str, experiment.seeds))}, model width {', '.join(map(str, widths))}")
     if updates:

@@ -46,26 +46,28 @@ def test_every_configured_experiment_dry_runs_on_a_fresh_machine(name, store, tm
 
 
 def _train_node(key: str, cell: str = "a"):
-    from pipeline.dag import TRAIN, Node
-    from tia.config import compose
+    from pipeline.dag import Node
+    from pipeline.jobs import TrainPayload
+    from tia.config import load
 
-    config = compose(["budget=smoke", f"seed={len(key)}", f"agent.horizon={10 if cell == 'a' else 11}"])
-    return Node(key, TRAIN, f"train {cell} {key}", [], {"config": config}, f"train|{key}")
+    config = load(["budget=smoke", f"seed={len(key)}", f"agent.horizon={10 if cell == 'a' else 11}"])
+    return Node(key, f"train {cell} {key}", [], TrainPayload(config), f"train|{key}")
 
 
 def test_eta_counts_the_stages_still_to_run_from_the_measured_ones(store):
-    from pipeline.dag import EVAL, Node
+    from pipeline.dag import Node
+    from pipeline.jobs import EvalPayload
     from pipeline.progress import Estimator
-    from tia.config import from_dict, planned_updates
+    from tia.config import planned_updates
     from tia.rundir import write_metrics
 
     first, second, third, fourth = (_train_node(k) for k in ("r", "rr", "rrr", "rrrr"))
     other = _train_node("x", cell="b")  # another cell: scaled by planned updates from the measured ones
-    evaluation = Node("e", EVAL, "evaluate", ["r"], {"episodes": 4, "env": {"time_limit": 250}}, "eval|a")
+    evaluation = Node("e", "evaluate", ["r"], EvalPayload("r", "in_domain", {"time_limit": 250}, 4, 0, 0), "eval|a")
     nodes = {n.key: n for n in (first, second, third, fourth, other, evaluation)}
     estimator = Estimator(nodes, store, capacity=2)
     assert estimator.remaining(set(), {"r": time.time()}) is None  # nothing measured yet: no guess
-    budget = from_dict(first.payload["config"]).budget
+    budget = first.payload.config.budget
     updates = planned_updates(budget, 2, 250)
     store.run_dir("r").mkdir(parents=True)
     write_metrics(store.run_dir("r"), [{"env_step": 1500, "updates": updates // 2, "time/wall": 60.0}])

@@ -10,7 +10,8 @@ import time
 import pytest
 
 from pipeline import experiments, runner
-from pipeline.executors import DebugExecutor, SlurmExecutor, SlurmSettings
+from pipeline.executors import DebugExecutor
+from pipeline.slurm import SlurmExecutor, SlurmSettings
 from tests.pipeline.conftest import TINY_EXPERIMENT
 from tia.rundir import is_done, read_metrics
 

@@ -11,6 +11,7 @@ import pytest
 from pipeline import dag, experiments, runner
 from pipeline.cli import main
 from pipeline.executors import DebugExecutor
+from pipeline.jobs import EVAL, TRAIN
 from pipeline.store import Lock, LockError
 from tests.pipeline.conftest import TINY_EXPERIMENT
 
@@ -25,7 +26,7 @@ def test_a_damaged_evaluation_is_named_and_recomputed(configs, store):
     configs("tiny", ONE_RUN)
     experiment = experiments.load("tiny")
     runner.run(experiment, store, DebugExecutor())
-    node = next(n for n in dag.build(experiment) if n.kind == dag.EVAL)
+    node = next(n for n in dag.build(experiment) if n.kind == EVAL)
     good = json.loads(store.eval_path(node.key).read_text())
     store.eval_path(node.key).write_text('{"returns": [1.0], "mean": ')  # cut short
     rows = {n.key: (state, reason) for n, state, reason in runner.plan(experiment, store)}
@@ -86,7 +87,7 @@ def test_a_stale_lock_of_a_dead_local_process_is_broken(store):
 def test_a_lock_held_from_another_host_is_described_and_waited_for(configs, store):
     configs("tiny", ONE_RUN)
     experiment = experiments.load("tiny")
-    train = next(n for n in dag.build(experiment) if n.kind == dag.TRAIN)
+    train = next(n for n in dag.build(experiment) if n.kind == TRAIN)
     holder = Lock(store.lock_path(train.key))
     assert holder.acquire()
     store.lock_path(train.key).write_text(json.dumps({"host": "node-gone", "pid": 4242, "since": time.time()}))

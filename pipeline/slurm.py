@@ -1,0 +1,180 @@
+"""The Slurm executor: stages as submitit job arrays. On the pre-timeout signal a training job
+checkpoints at its next episode boundary and is requeued; the requeued job resumes from that
+checkpoint. A restarted pipeline follows the jobs it had submitted (their ids are in the stages'
+status) instead of submitting them again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import subprocess
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tia.rundir import DONE
+
+from pipeline.executors import Executor, Outcome
+from pipeline.jobs import Job
+from pipeline.store import Store
+from pipeline.worker import execute
+
+
+@dataclass
+class SlurmSettings:
+    """Resources of every job: ``configs/slurm/<budget>.yaml``, then an experiment's ``slurm:``
+    block, then the command line's flags (the fields marked ``flag``)."""
+
+    timeout_min: int = field(default=60, metadata={"flag": True})  # wall-clock limit of one attempt
+    cpus_per_task: int = field(default=2, metadata={"flag": True})  # also the job's torch threads
+    mem_gb: int = field(default=8, metadata={"flag": True})
+    gpus_per_node: int = field(default=0, metadata={"flag": True})  # > 0: the job trains on CUDA
+    partition: str | None = field(default=None, metadata={"flag": True})
+    signal_delay_s: int = field(default=60, metadata={"flag": True})  # pre-timeout signal this early
+    max_num_timeout: int = 3  # requeues at the time limit before a job counts as failed
+    extra: dict[str, Any] = field(default_factory=dict)  # further submitit parameters, as they are
+
+
+#: The keys an experiment's ``slurm:`` block may set.
+SLURM_KEYS = tuple(f.name for f in dataclasses.fields(SlurmSettings) if f.name != "extra")
+#: The keys the command line sets, as ``--timeout-min`` and so on.
+SLURM_FLAGS = tuple(f for f in dataclasses.fields(SlurmSettings) if f.metadata.get("flag"))
+
+
+class SlurmStage:
+    """The callable a Slurm job runs. Checkpointable: on submitit's pre-timeout signal, the training
+    loop (in a thread) is asked to stop at its next episode boundary, checkpoints, and the job is
+    requeued; the requeued job calls this again and training resumes where it stopped."""
+
+    def __init__(self, job: Job):
+        self.job = job
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._result: dict[str, Any] = {}
+
+    def __call__(self) -> bool:
+        import submitit
+
+        self._stop.clear()
+        env = submitit.JobEnvironment()
+        Store.at(self.job.results, self.job.figures).write_status(
+            self.job.key, state="running", slurm_job=env.job_id, restarts=int(os.environ.get(
+                "SLURM_RESTART_COUNT", 0)))
+
+        def target() -> None:
+            try:
+                self._result["finished"] = execute(self.job, should_stop=self._stop.is_set)
+            except BaseException as error:  # re-raised in the main thread
+                self._result["error"] = error
+
+        self._thread = threading.Thread(target=target, daemon=True)
+        self._thread.start()
+        self._thread.join()
+        if "error" in self._result:
+            raise self._result["error"]
+        return bool(self._result.get("finished"))
+
+    def checkpoint(self, *args: Any, **kwargs: Any):
+        import submitit
+
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=max(5, self.job.signal_delay_s - 10))
+        return submitit.helpers.DelayedSubmission(SlurmStage(self.job), *args, **kwargs)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"job": self.job.to_json()}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(Job.from_json(state["job"]))
+
+
+def squeue_state(job_id: str) -> str | None:
+    """The job's state in the queue (PENDING, RUNNING, ...), None once it has left the queue."""
+    try:
+        out = subprocess.run(["squeue", "-h", "-j", str(job_id), "-o", "%T"], capture_output=True, text=True,
+                             timeout=30).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.splitlines()[0] if out else None
+
+
+class SlurmExecutor(Executor):
+    name = "slurm"
+    capacity = 10_000  # the queue decides
+
+    def __init__(self, settings: SlurmSettings, folder: Path):
+        if shutil.which("sbatch") is None:
+            raise RuntimeError("--executor slurm needs Slurm's sbatch on PATH")
+        self.settings, self.folder = settings, folder
+        self._jobs: dict[str, str] = {}  # stage key -> slurm job id
+        self._store: Store | None = None
+
+    def _executor(self):
+        import submitit
+
+        s = self.settings
+        executor = submitit.AutoExecutor(folder=str(self.folder / "%j"), cluster="slurm",
+                                         slurm_max_num_timeout=s.max_num_timeout)
+        params: dict[str, Any] = {"timeout_min": s.timeout_min, "cpus_per_task": s.cpus_per_task,
+                                  "mem_gb": s.mem_gb, "slurm_signal_delay_s": s.signal_delay_s, **s.extra}
+        if s.gpus_per_node:
+            params["gpus_per_node"] = s.gpus_per_node
+        if s.partition:
+            params["slurm_partition"] = s.partition
+        executor.update_parameters(**params)
+        return executor
+
+    def prepare(self, job: Job) -> Job:
+        """The job as a Slurm job runs it: its CPUs as torch threads and, when it holds GPUs and the
+        device was left to ``auto``, CUDA: a job that asked for a GPU must not train on its CPUs (it
+        fails loudly instead where the node has no usable GPU)."""
+        device = "cuda" if self.settings.gpus_per_node and job.device == "auto" else job.device
+        return dataclasses.replace(job, threads=self.settings.cpus_per_task,
+                                   signal_delay_s=self.settings.signal_delay_s, device=device)
+
+    def submit(self, jobs: list[Job]) -> None:
+        if not jobs:
+            return
+        executor = self._executor()
+        jobs = [self.prepare(job) for job in jobs]
+        with executor.batch():  # one sbatch job array
+            submitted = [executor.submit(SlurmStage(job)) for job in jobs]
+        for job, handle in zip(jobs, submitted):
+            self._jobs[job.key] = str(handle.job_id)
+            Store.at(job.results, job.figures).write_status(
+                job.key, state="submitted", slurm_job=str(handle.job_id), slurm_folder=str(self.folder))
+
+    def bind(self, store: Store) -> None:
+        self._store = store
+
+    def follow(self, key: str, status: dict[str, Any]) -> bool:
+        """Follow a job submitted by an earlier pipeline process instead of submitting it again."""
+        if not status.get("slurm_job"):
+            return False
+        self._jobs[key] = status["slurm_job"]
+        return True
+
+    def poll(self) -> list[Outcome]:
+        done = []
+        for key, job_id in list(self._jobs.items()):
+            if squeue_state(job_id) is not None:
+                continue
+            del self._jobs[key]
+            status = self._store.read_status(key) if self._store else {}
+            if status.get("state") == "done" or self._complete(key):
+                done.append(Outcome(key, True))
+            else:
+                error = (status.get("error") or f"slurm job {job_id} left the queue unfinished").strip()
+                done.append(Outcome(key, False, error.splitlines()[-1]))
+        return done
+
+    def _complete(self, key: str) -> bool:
+        return bool(self._store) and (self._store.eval_path(key).exists() or
+                                      (self._store.run_dir(key) / DONE).exists())
+
+    def active(self) -> int:
+        return len(self._jobs)
