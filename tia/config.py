@@ -115,6 +115,10 @@ class ModelConfig:
     width: float  # multiplies every width above (model-capacity experiment); params grow ~ width^2
 
 
+#: The keys that size TIA's distractor model: every one required by TIA, none allowed otherwise.
+DISTRACTOR_SIZE_KEYS = ("disen_cnn_depth", "disen_deter", "disen_stoch")
+
+
 @dataclass(kw_only=True)
 class AgentConfig:
     """Learning hyper-parameters shared by every method (reference section 1.11)."""
@@ -306,8 +310,7 @@ def _check_consistency(config: Config) -> None:
                           f"(env.time_limit = {config.env.time_limit})")
     if config.device not in ("cpu", "cuda", "auto") and not config.device.startswith("cuda:"):
         raise ConfigError(f"invalid value {config.device!r} for 'device'; valid choices: cpu, cuda, cuda:N, auto")
-    distractor_keys = [k for k in ("disen_cnn_depth", "disen_deter", "disen_stoch")
-                       if getattr(config.model, k) is None]
+    distractor_keys = [k for k in DISTRACTOR_SIZE_KEYS if getattr(config.model, k) is None]
     if isinstance(config.method, TIAMethod) and distractor_keys:
         raise ConfigError(f"TIA needs 'model.{distractor_keys[0]}' (the distractor model's size)")
     if not isinstance(config.method, TIAMethod) and len(distractor_keys) < 3:

@@ -184,8 +184,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {os_error_message(error)}", file=sys.stderr)
         return 2
     summary = result.summary()
-    print(f"return {summary['mean']:.1f} +/- {summary['std']:.1f} (sample std over episodes) over {summary['episodes']} "
-          "episodes: " + " ".join(f"{r:.1f}" for r in result.returns))
+    print(f"return {summary['mean']:.1f} +/- {summary['std']:.1f} (sample std) over {summary['episodes']} episodes: "
+          + " ".join(f"{r:.1f}" for r in result.returns))
     return 0
 
 

@@ -64,6 +64,38 @@ class LoopState:
     metrics: list[dict[str, Any]] = field(default_factory=list)  # every metrics line so far
 
 
+@dataclass
+class SessionClock:
+    """The bookkeeping of one training session (one call of :func:`train`): its wall time, the part
+    of it already added to the run's total (``LoopState.wall_time``), and its updates and their time."""
+
+    env_steps_at_start: int
+    started: float = field(default_factory=time.perf_counter)
+    accounted_until: float = field(default_factory=time.perf_counter)
+    updates: int = 0
+    update_seconds: float = 0.0
+
+    def account(self, loop: LoopState) -> None:
+        """Add the session's time since the last call to the run's total (before a checkpoint)."""
+        now = time.perf_counter()
+        loop.wall_time += now - self.accounted_until
+        self.accounted_until = now
+
+    def run_wall_time(self, loop: LoopState) -> float:
+        """Seconds the run has spent in train() over all its sessions, up to now."""
+        return loop.wall_time + time.perf_counter() - self.accounted_until
+
+    def updates_per_s(self) -> float:
+        """Updates per second of update time in this session."""
+        return self.updates / max(self.update_seconds, 1e-9)
+
+    def throughput(self, env_steps: int) -> dict[str, float]:
+        """This session's rates: updates per second of update time, env steps per second of wall time."""
+        session = time.perf_counter() - self.started
+        return {"session_wall_s": session, "updates_per_s": self.updates_per_s(),
+                "env_steps_per_s": (env_steps - self.env_steps_at_start) / max(session, 1e-9)}
+
+
 def select_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
@@ -130,11 +162,8 @@ class Trainer:
         env_info = getattr(self.env.unwrapped, "provenance", dict)()
         self.provenance = Provenance(run_dir, config, counts, env_info)
         self.provenance.start_session(self.loop.env_steps, self.loop.updates, str(self.device))
-        self._session_env_steps = self.loop.env_steps
         self.progress = _Progress(budget.steps, self.loop.env_steps, enabled=progress)
-        self._session_start = self._session_wall_start = time.perf_counter()
-        self._session_updates = 0
-        self._update_time = 0.0
+        self.clock = SessionClock(self.loop.env_steps)
 
     # ---- checkpoints ---------------------------------------------------------------------------
     def _restore(self) -> None:
@@ -156,16 +185,11 @@ class Trainer:
         print(f"resuming from env step {self.loop.env_steps:,} (checkpoint of {saved_at(path)})", file=sys.stderr)
 
     def checkpoint(self) -> None:
-        self._account_time()
+        self.clock.account(self.loop)
         cuda = torch.cuda.get_rng_state(self.device) if self.device.type == "cuda" else None
         rng = {"torch": torch.get_rng_state(), "sampler": self.sampler.bit_generator.state, "cuda": cuda}
         save_checkpoint(self.run_dir, {"agent": self.agent.training_state(), "loop": dataclasses.asdict(self.loop),
                                        "rng": rng})
-
-    def _account_time(self) -> None:
-        now = time.perf_counter()
-        self.loop.wall_time += now - self._session_start
-        self._session_start = now
 
     # ---- collection and updates ----------------------------------------------------------------
     def _after_step(self) -> None:
@@ -176,7 +200,7 @@ class Trainer:
             self.train_phase(updates)
             loop.pretrained = True
             loop.next_train = next_threshold(loop.next_train, loop.env_steps, budget.train_every)
-            self.progress.update(loop.env_steps, self)
+            self.progress.update(loop, self.clock)
 
     def train_phase(self, updates: int) -> None:
         """``updates`` updates. Their metrics stay on the device until the phase ends, so the phase
@@ -195,16 +219,16 @@ class Trainer:
                 sums[key] += value.double()
             loop.update_count += 1
             loop.updates += 1
-            self._session_updates += 1
+            self.clock.updates += 1
             if loop.updates % 10 == 0:
-                self.progress.update(loop.env_steps, self)
+                self.progress.update(loop, self.clock)
         if sums:
             values = torch.stack(list(sums.values())).tolist()  # the phase's one wait for the device
             bad = [key for key, value in zip(sums, values) if not math.isfinite(value)]
             if bad:
                 raise FloatingPointError(f"non-finite {bad[0]} in updates {first} to {loop.updates - 1}")
             loop.update_sums.update(zip(sums, values))
-        self._update_time += time.perf_counter() - start
+        self.clock.update_seconds += time.perf_counter() - start
 
     def collect_episode(self) -> None:
         loop = self.loop
@@ -215,7 +239,7 @@ class Trainer:
         self.replay.add(episode)
         loop.episodes += 1
         loop.train_returns.append(episode_return(episode))
-        self.progress.update(loop.env_steps, self)
+        self.progress.update(loop, self.clock)
 
     def evaluate(self) -> None:
         loop, cfg = self.loop, self.config
@@ -237,9 +261,8 @@ class Trainer:
             line["train/episodes"] = len(loop.train_returns)
         if loop.update_count:
             line.update({k: v / loop.update_count for k, v in loop.update_sums.items()})
-        session = time.perf_counter() - self._session_start + 1e-9
-        line["time/wall"] = loop.wall_time + session
-        line["time/updates_per_s"] = self._session_updates / max(self._update_time, 1e-9)
+        line["time/wall"] = self.clock.run_wall_time(loop)
+        line["time/updates_per_s"] = self.clock.updates_per_s()
         loop.train_returns, loop.update_sums, loop.update_count = [], {}, 0
         self._append(line)
 
@@ -266,7 +289,8 @@ class Trainer:
         while loop.env_steps < budget.steps:
             if should_stop():
                 self.checkpoint()
-                self.provenance.end_session(loop.env_steps, loop.updates, False, self.throughput())
+                self.provenance.end_session(loop.env_steps, loop.updates, False,
+                                            self.clock.throughput(loop.env_steps))
                 self.close()
                 return False
             self.collect_episode()
@@ -294,7 +318,7 @@ class Trainer:
         self.dump_media()
         self.checkpoint()
         self.close()
-        self.provenance.end_session(loop.env_steps, loop.updates, True, self.throughput())
+        self.provenance.end_session(loop.env_steps, loop.updates, True, self.clock.throughput(loop.env_steps))
         atomic_write_json(self.run_dir / DONE, {"final_eval_return": loop.last_eval_return, "updates": loop.updates,
                                                 "env_steps": loop.env_steps, "wall_time_s": loop.wall_time})
 
@@ -303,12 +327,6 @@ class Trainer:
         if self.tensorboard:
             self.tensorboard.close()
 
-    def throughput(self) -> dict[str, float]:
-        """This session's rates: updates per second of update time, env steps per second of wall time."""
-        session = time.perf_counter() - self._session_wall_start
-        return {"session_wall_s": session,
-                "updates_per_s": self._session_updates / max(self._update_time, 1e-9),
-                "env_steps_per_s": (self.loop.env_steps - self._session_env_steps) / max(session, 1e-9)}
 
 
 class _Progress:
@@ -320,13 +338,12 @@ class _Progress:
         self.bar = tqdm(total=total, initial=initial, unit="step", unit_scale=True, disable=not enabled,
                         dynamic_ncols=True, desc="env steps", file=sys.stderr, mininterval=1.0)
 
-    def update(self, env_steps: int, trainer: Trainer) -> None:
+    def update(self, loop: LoopState, clock: SessionClock) -> None:
         if self.bar.disable:
             return
-        self.bar.n = env_steps
-        rate = trainer._session_updates / max(trainer._update_time, 1e-9)
-        last = trainer.loop.last_eval_return
-        self.bar.set_postfix_str(f"updates {trainer.loop.updates} ({rate:.1f}/s) eval "
+        self.bar.n = loop.env_steps
+        last = loop.last_eval_return
+        self.bar.set_postfix_str(f"updates {loop.updates} ({clock.updates_per_s():.1f}/s) eval "
                                  f"{'-' if last is None else f'{last:.1f}'}")
 
     def close(self) -> None:

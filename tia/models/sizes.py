@@ -27,10 +27,7 @@ def task_sizes(model: ModelConfig) -> Sizes:
 
 
 def distractor_sizes(model: ModelConfig) -> Sizes:
-    """TIA's distractor model; errors name the missing keys."""
-    missing = [k for k in ("disen_cnn_depth", "disen_deter", "disen_stoch") if getattr(model, k) is None]
-    if missing:
-        raise ValueError(f"TIA needs model.{', model.'.join(missing)} (the distractor model's sizes)")
+    """TIA's distractor model (a validated config has all of tia.config.DISTRACTOR_SIZE_KEYS for TIA)."""
     w = model.width
     return Sizes(_scale(model.disen_cnn_depth, w), _scale(model.disen_deter, w), _scale(model.disen_stoch, w),
                  _scale(model.units, w))
