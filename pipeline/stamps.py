@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from tia.config import config_dir
-from tia.rundir import DONE, METRICS, PROVENANCE, atomic_write_json
+from tia.rundir import DONE, MEDIA, METRICS, PROVENANCE, atomic_write_json
 
 from pipeline import dag
 from pipeline.experiments import Experiment
@@ -55,7 +55,7 @@ def inputs_digest(experiment: Experiment, store: Store) -> str:
         digest.update(node.key.encode())
         if node.kind == TRAIN:
             run_dir = store.run_dir(node.key)
-            paths = [run_dir / DONE, run_dir / METRICS, run_dir / PROVENANCE, *sorted((run_dir / "media").glob("*"))]
+            paths = [run_dir / DONE, run_dir / METRICS, run_dir / PROVENANCE, *sorted((run_dir / MEDIA).glob("*"))]
         else:
             paths = [store.eval_path(node.key)]
         for path in paths:

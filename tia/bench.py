@@ -8,7 +8,7 @@ matrix multiply on the same threads in the same process (the practical limit), t
 second of collection (env + rendering + policy), and the peak resident memory. Every
 configuration runs in a fresh subprocess so that its peak memory is its own.
 
-    python -m tia.bench                       # Dreamer and TIA at the ManyWorld and DMC sizes, CPU (and CUDA if present)
+    python -m tia.bench      # Dreamer and TIA at the ManyWorld and DMC sizes, CPU (and CUDA if present)
     python -m tia.bench --sizes manyworld --methods dreamer,tia,inverse --batch 16x32 --repeats 5
 """
 

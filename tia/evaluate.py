@@ -34,7 +34,7 @@ from tia.envs import make_env
 from tia.envs.policies import SCRIPTED_POLICIES, Policy
 from tia.returns import mean_std
 from tia.rollout import EVALUATION_EPISODES, AgentPolicy, derive_seed, episode_return, run_episode
-from tia.rundir import RunDirError, atomic_write_json, is_done, load_checkpoint, os_error_message, read_config
+from tia.rundir import EVALS, RunDirError, atomic_write_json, is_done, load_checkpoint, os_error_message, read_config
 from tia.train import select_device
 
 
@@ -115,7 +115,7 @@ def eval_file(run_dir: str | Path, env: EnvConfig, episodes: int, episode_seed: 
     """Where an evaluation of a run is stored: named by env and a hash of what determines it."""
     key = json.dumps({"env": dataclasses.asdict(env), "episodes": episodes, "episode_seed": episode_seed,
                       "env_seed": env_seed}, sort_keys=True)
-    return Path(run_dir) / "evals" / f"{env.name}-{hashlib.sha256(key.encode()).hexdigest()[:12]}.json"
+    return Path(run_dir) / EVALS / f"{env.name}-{hashlib.sha256(key.encode()).hexdigest()[:12]}.json"
 
 
 # ---- command line --------------------------------------------------------------------------------

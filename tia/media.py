@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from tia.rundir import atomic_write_bytes
+from tia.rundir import MEDIA, atomic_write_bytes
 
 
 def to_uint8(name: str, images: torch.Tensor) -> np.ndarray:
@@ -37,7 +37,7 @@ def write_reconstructions(run_dir: Path, env_step: int, panels: dict[str, torch.
     from PIL import Image
 
     arrays = {name: to_uint8(name, images) for name, images in panels.items()}
-    stem = Path(run_dir) / "media" / f"recon_{env_step:08d}"
+    stem = Path(run_dir) / MEDIA / f"recon_{env_step:08d}"
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
     atomic_write_bytes(stem.with_suffix(".npz"), buffer.getvalue())

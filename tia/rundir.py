@@ -39,6 +39,9 @@ DONE = "DONE"
 CHECKPOINT = Path("checkpoints") / "latest.pt"
 PREVIOUS_CHECKPOINT = Path("checkpoints") / "previous.pt"
 TENSORBOARD = "tensorboard"
+MEDIA = "media"
+REPLAY = "replay"
+EVALS = "evals"
 
 
 class RunDirError(ValueError):

@@ -35,9 +35,9 @@ from tia.provenance import Provenance
 from tia.replay import Replay
 from tia.rollout import (EVAL_EPISODES, MEDIA_BATCHES, REPLAY_SAMPLING, TRAIN_EPISODES, AgentPolicy, derive_seed,
                          episode_return, run_episode)
-from tia.rundir import (CHECKPOINT, CONFIG, DONE, METRICS, RunDirError, atomic_write_json, is_done, load_checkpoint,
-                        os_error_message, read_config, read_metrics, save_checkpoint, saved_at, write_metrics,
-                        write_yaml)
+from tia.rundir import (CHECKPOINT, CONFIG, DONE, METRICS, REPLAY, RunDirError, atomic_write_json, is_done,
+                        load_checkpoint, os_error_message, read_config, read_metrics, save_checkpoint, saved_at,
+                        write_metrics, write_yaml)
 from tia.tensorboard_log import TensorBoardLog
 
 
@@ -148,7 +148,7 @@ class Trainer:
             torch.backends.cuda.matmul.allow_tf32 = torch.backends.cudnn.allow_tf32 = config.cuda.tf32
         self.agent = Agent(config, obs_shape, self.env.action_space.shape[0], self.device)
         on_device = self.device.type == "cuda" and config.cuda.replay_on_device
-        self.replay = Replay(run_dir / "replay", self.device if on_device else None)
+        self.replay = Replay(run_dir / REPLAY, self.device if on_device else None)
         self.sampler = np.random.default_rng(derive_seed(config.seed, REPLAY_SAMPLING))
         self.loop = LoopState(next_train=budget.prefill, next_eval=budget.prefill,
                               next_log=budget.log_every, next_checkpoint=budget.checkpoint_every,

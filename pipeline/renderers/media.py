@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from tia.rundir import MEDIA
+
 from pipeline.renderers import Context, register
 from pipeline.renderers.common import METHOD_NAMES, pyplot, save_figure
 
@@ -18,7 +20,7 @@ FRAMES = 6
 
 
 def latest_media(run_dir: Path) -> Path | None:
-    files = sorted((run_dir / "media").glob("recon_*.npz"))
+    files = sorted((run_dir / MEDIA).glob("recon_*.npz"))
     return files[-1] if files else None
 
 

@@ -106,7 +106,8 @@ class Agent(nn.Module):
     # ---- acting --------------------------------------------------------------------------------
     def initial_policy_state(self) -> PolicyState:
         device = self.device
-        return PolicyState(self.world_model.task.rssm.initial(1, device), torch.zeros(1, self.action_dim, device=device))
+        return PolicyState(self.world_model.task.rssm.initial(1, device),
+                           torch.zeros(1, self.action_dim, device=device))
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, state: PolicyState, explore: bool) -> tuple[np.ndarray, PolicyState]:
