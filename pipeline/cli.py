@@ -171,9 +171,6 @@ def render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str],
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
-    from pipeline import aggregate
-    from pipeline.renderers import RENDERERS, Context
-
     store = _store(args)
     names = args.experiments or available()
     experiments = [load(name, args.overrides if args.experiments else []) for name in names]
@@ -188,6 +185,9 @@ def cmd_figures(args: argparse.Namespace) -> int:
             print(f"  missing {line}")
     configs = Experiment("configs", "", [], "", [], [], [], [], 0, {})  # Table 2: drawn from configs/ alone
     if stamps.up_to_date(configs, store) is None:
+        from pipeline import aggregate
+        from pipeline.renderers import RENDERERS, Context
+
         written = []
         for renderer in [r for r in RENDERERS.values() if r.from_configs]:
             written += renderer.render(Context(configs, aggregate.read_empty(), store, {}))

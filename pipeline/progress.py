@@ -67,6 +67,7 @@ class Estimator:
     capacity: int
     eval_seconds: dict[str, list[tuple[float, int]]] = field(default_factory=dict)  # kind -> (seconds, env steps)
     _shapes: dict[str, _TrainShape] = field(default_factory=dict)
+    _finished: dict[str, tuple[float, float]] = field(default_factory=dict)  # a finished run never changes
 
     def shape(self, node: Node) -> _TrainShape:
         if node.key not in self._shapes:
@@ -80,13 +81,16 @@ class Estimator:
 
     def train_progress(self, node: Node) -> tuple[float, float]:
         """(wall seconds so far, fraction done) of a training run, from its run directory."""
+        if node.key in self._finished:
+            return self._finished[node.key]
         run_dir = self.store.run_dir(node.key)
         done = run_dir / DONE
         if done.is_file():
             try:
-                return float(json.loads(done.read_text())["wall_time_s"]), 1.0
+                self._finished[node.key] = float(json.loads(done.read_text())["wall_time_s"]), 1.0
             except (ValueError, KeyError, TypeError):
-                return 0.0, 1.0
+                self._finished[node.key] = 0.0, 1.0
+            return self._finished[node.key]
         lines = [line for line in read_metrics(run_dir, strict=False) if "time/wall" in line]
         if not lines:
             return 0.0, 0.0

@@ -417,15 +417,18 @@ class _ComposeCache:
 
     def _open(self) -> None:
         import hashlib
+        import importlib.metadata
         import json
 
-        import importlib.metadata
-
         root = config_dir()
-        digest = hashlib.sha256(importlib.metadata.version("hydra-core").encode())
-        for path in sorted(p for p in root.rglob("*") if p.is_file()):
-            digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes() + b"\0")
-        path = self._folder() / f"compose-{digest.hexdigest()[:20]}.json"
+        files = sorted(p for p in root.rglob("*") if p.is_file())
+        stamp = (str(root), tuple((str(p), p.stat().st_mtime_ns, p.stat().st_size) for p in files))
+        if stamp != self._stamp:  # hash the bytes again only when a file may have changed
+            digest = hashlib.sha256(importlib.metadata.version("hydra-core").encode())
+            for path in files:
+                digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes() + b"\0")
+            self._stamp, self._digest = stamp, digest.hexdigest()[:20]
+        path = self._folder() / f"compose-{self._digest}.json"
         if path != self._path:
             self._path, self._dirty = path, False
             try:

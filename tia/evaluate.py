@@ -164,13 +164,13 @@ def main(argv: list[str] | None = None) -> int:
             config = _with_env(from_dict(read_config(run_dir)), env_overrides)
             if not is_done(run_dir):
                 print(f"warning: {run_dir} is not finished; evaluating its last checkpoint", file=sys.stderr)
+            env_seed = config.seed if env_seed is None else env_seed
             device = select_device(options.get("device", "auto"))
             print(f"device: {device}", file=sys.stderr)
             result = evaluate(run_dir, env_overrides, episodes, episode_seed, str(device), env_seed)
-            path = eval_file(run_dir, config.env, episodes, episode_seed,
-                             config.seed if env_seed is None else env_seed)
+            path = eval_file(run_dir, config.env, episodes, episode_seed, env_seed)
             atomic_write_json(path, {"env": dataclasses.asdict(config.env), "episode_seed": episode_seed,
-                                     "env_seed": config.seed if env_seed is None else env_seed, **result.summary()})
+                                     "env_seed": env_seed, **result.summary()})
             print(f"wrote {path}", file=sys.stderr)
         else:
             values = compose([f"env={options.get('env', 'manyworld')}"])
