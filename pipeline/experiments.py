@@ -24,9 +24,7 @@ and seed becomes a run whose config is composed with Hydra from the presets, exa
 
 from __future__ import annotations
 
-import copy
 import dataclasses
-import functools
 import hashlib
 import itertools
 import json
@@ -36,7 +34,7 @@ from typing import Any
 
 import yaml
 
-from tia import LEARNER_VERSION
+from tia import LEARNER_VERSION, lambdas
 from tia.config import Config, ConfigError, compose, config_dir, from_dict, identity, is_sweep
 from tia.envs.policies import SCRIPTED_POLICIES
 
@@ -184,41 +182,6 @@ def cell_overrides(cell: dict[str, Any]) -> list[str]:
     return groups + keys
 
 
-def lambda_entries() -> list[dict[str, Any]]:
-    """The paper's Table 2 as configured: configs/lambdas.yaml."""
-    path = config_dir() / "lambdas.yaml"
-    return copy.deepcopy(_read_yaml(path, path.stat().st_mtime_ns))
-
-
-@functools.lru_cache(maxsize=8)
-def _read_yaml(path: Path, mtime_ns: int) -> Any:
-    """A YAML file, parsed once per process and version of the file (every TIA cell reads Table 2)."""
-    return yaml.safe_load(path.read_text())
-
-
-def _matches(selector: dict[str, Any], config: dict[str, Any]) -> bool:
-    for key, want in selector.items():
-        node: Any = config
-        for part in key.split("."):
-            node = node.get(part) if isinstance(node, dict) else None
-        if isinstance(node, dict):
-            node = node.get("name")
-        if node != want:
-            return False
-    return True
-
-
-def lambda_overrides(config: dict[str, Any]) -> list[str]:
-    """The paper's Table 2 values for a TIA config (first matching entry of configs/lambdas.yaml)."""
-    for entry in lambda_entries():
-        selector = {k: v for k, v in entry.items() if k not in ("label", "lambda_radv", "lambda_os")}
-        if _matches(selector, config):
-            return [f"method.lambda_radv={entry['lambda_radv']}", f"method.lambda_os={entry['lambda_os']}"]
-    env = config["env"]
-    raise ExperimentError(f"no lambda_radv/lambda_os in configs/lambdas.yaml for TIA on {env['name']} "
-                          f"({env.get('task', env.get('distractors'))}); add an entry or set them in the cell")
-
-
 def run_key(config: Config) -> str:
     """Identity of a training run: its resolved config without paths/execution keys, and the learner."""
     return digest({"config": identity(config), "learner": LEARNER_VERSION})
@@ -254,7 +217,7 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
         shared = [*groups, f"budget={budget}", *spec.get("overrides", [])]
         try:
             config = compose([*shared, *keys, *run_overrides])
-            table = lambda_overrides(config) if config["method"]["name"] == "tia" else []
+            table = lambdas.overrides(config) if config["method"]["name"] == "tia" else []
             table = [o for o in table if o.split("=")[0] not in cell]
             overrides = [*shared, *table, *keys, *run_overrides]
             cell_config = compose(overrides) if table else config

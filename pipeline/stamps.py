@@ -17,6 +17,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+import tia.config as config_module
+from tia import lambdas
 from tia.config import config_dir
 from tia.rundir import DONE, MEDIA, METRICS, PROVENANCE, atomic_write_json
 
@@ -28,8 +30,9 @@ from pipeline.store import PAPER_REFERENCE, Store
 STAMP = ".rendered.json"
 AGGREGATES = ("long.csv", "summary.csv", "sources.json")
 PACKAGE = Path(__file__).resolve().parent
-#: The code whose output the stamp vouches for.
-CODE = (PACKAGE / "aggregate.py", PACKAGE / "stats.py", *sorted((PACKAGE / "renderers").glob("*.py")))
+#: The code whose output the stamp vouches for (the learner's config holds the methods' labels and colours).
+CODE = (PACKAGE / "aggregate.py", PACKAGE / "stats.py", *sorted((PACKAGE / "renderers").glob("*.py")),
+        Path(config_module.__file__), Path(lambdas.__file__))
 
 
 def _stat(path: Path) -> str:

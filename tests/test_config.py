@@ -8,7 +8,7 @@ def test_presets_compose_into_a_valid_config():
     assert isinstance(config.method, TIAMethod)
     assert config.env.distractors == 2 and config.seed == 3
     # The model preset follows the env family and the method.
-    assert (config.model.cnn_depth, config.model.disen_deter) == (16, 120)
+    assert (config.model.cnn_depth, config.model.distractor_deter) == (16, 120)
     assert load(["method=dreamer"]).model.cnn_depth == 28
 
 
@@ -34,7 +34,8 @@ def test_identity_ignores_where_and_how_a_run_executes():
     (["env.distractors=7"], "'env.distractors' must be in 0..3, got 7"),
     (["method=inverse", "method.inverse_target=late"],
      "invalid value 'late' for 'method.inverse_target'; valid choices: original, corrected"),
-    (["model=dmc_tia"], "'model.disen_*' only applies to method tia, not dreamer"),
+    (["model=dmc_tia"], "'model.distractor_cnn_depth' only applies to method tia, not dreamer"),
+    (["method=tia", "model=manyworld_tia", "model.distractor_deter=null"], "method tia needs 'model.distractor_deter'"),
     (["budget.batch_length=400"], "'budget.batch_length' (400) exceeds an episode"),
     (["device=tpu"], "invalid value 'tpu' for 'device'"),
 ])

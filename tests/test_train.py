@@ -34,7 +34,7 @@ def test_a_run_directory_holds_the_contract(tmp_path):
     assert evals and evals[-1]["env_step"] == 750
     losses = [line for line in lines if "model_loss" in line][-1]
     for key in ("reward_loss", "adversary_reward_loss", "mean_predictor_loss", "image_loss",
-                "disen_only_loss", "actor_loss", "value_loss", "model_grad_norm", "disen_grad_norm"):
+                "distractor_only_loss", "actor_loss", "value_loss", "model_grad_norm", "distractor_grad_norm"):
         assert np.isfinite(losses[key]), key
     provenance = json.loads((run / "provenance.json").read_text())
     assert provenance["parameters"]["world_model"] > 0 and provenance["sessions"][-1]["finished"]

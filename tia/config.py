@@ -61,7 +61,6 @@ class DMCConfig:
 
 
 EnvConfig = Union[ManyWorldConfig, DMCConfig]
-ENV_CONFIGS: dict[str, type] = {"manyworld": ManyWorldConfig, "dmc": DMCConfig}
 
 
 # ---- methods -------------------------------------------------------------------------------------
@@ -81,7 +80,7 @@ class TIAMethod:
     lambda_os: float  # weight of the distractor-only reconstruction in the distractor loss
     adversary_iters: int  # Adam steps of the adversarial reward head per update (num_reward_opt_iters)
     adversary_lr: float  # learning rate of the adversarial reward head (disen_reward_lr)
-    disen_kl_scale: float  # weight of the distractor model's KL term
+    distractor_kl_scale: float  # weight of the distractor model's KL term
     reward_scale: float  # weight of the task reward log-likelihood
 
 
@@ -97,26 +96,70 @@ class InverseMethod:
 
 
 MethodConfig = Union[DreamerMethod, TIAMethod, InverseMethod]
-METHOD_CONFIGS: dict[str, type] = {"dreamer": DreamerMethod, "tia": TIAMethod, "inverse": InverseMethod}
 
 
 # ---- networks, learning, budget ------------------------------------------------------------------
 @dataclass(kw_only=True)
 class ModelConfig:
-    """Network sizes. For TIA, cnn_depth/deter/stoch size the task model and disen_* the distractor model."""
+    """Network sizes. For TIA, cnn_depth/deter/stoch size the task model and distractor_* the distractor model."""
 
     cnn_depth: int  # conv channel multiplier d: layers have d, 2d, 4d, 8d channels
     deter: int  # GRU (deterministic) state size; the RSSM's hidden layers have the same width
     stoch: int  # Gaussian stochastic state size
     units: int  # width of the reward, value, actor and inverse MLPs
-    disen_cnn_depth: int | None = None  # TIA only: distractor encoder/decoder depth
-    disen_deter: int | None = None  # TIA only: distractor GRU size
-    disen_stoch: int | None = None  # TIA only: distractor stochastic size
+    distractor_cnn_depth: int | None = None  # TIA only: distractor encoder/decoder depth
+    distractor_deter: int | None = None  # TIA only: distractor GRU size
+    distractor_stoch: int | None = None  # TIA only: distractor stochastic size
     width: float  # multiplies every width above (model-capacity experiment); params grow ~ width^2
 
 
 #: The keys that size TIA's distractor model: every one required by TIA, none allowed otherwise.
-DISTRACTOR_SIZE_KEYS = ("disen_cnn_depth", "disen_deter", "disen_stoch")
+DISTRACTOR_SIZE_KEYS = ("distractor_cnn_depth", "distractor_deter", "distractor_stoch")
+
+
+# ---- the registry of methods and envs ------------------------------------------------------------
+# Implementations are named "module:attribute" and imported only where they are used, so reading a
+# config never imports torch, MuJoCo or an env.
+@dataclass(frozen=True)
+class MethodEntry:
+    """One method: what reads its config, trains it and names it in tables and figures."""
+
+    config: type  # its ``method:`` section, a dataclass whose ``name`` is the registry key
+    world_model: str  # "module:Class" of its WorldModel (a subclass with ``from_config``)
+    label: str  # its name in tables and figures
+    colour: str  # its matplotlib colour in figures
+    model_keys: tuple[str, ...] = ()  # ModelConfig keys only this method reads: required here, refused elsewhere
+
+
+@dataclass(frozen=True)
+class EnvEntry:
+    """One env: its config section, its Gymnasium registration and the checks only it can make."""
+
+    config: type  # its ``env:`` section, a dataclass whose ``name`` is the registry key
+    gym_id: str  # its Gymnasium id
+    entry_point: str  # "module:Class" of its gym.Env
+    check: str  # "module:function" raising ConfigError on values the env cannot build (tasks, videos...)
+    seeded: bool  # whether construction takes the run seed (e.g. to choose background videos)
+
+
+METHODS: dict[str, MethodEntry] = {
+    "dreamer": MethodEntry(DreamerMethod, "tia.agents.dreamer:DreamerWorldModel", "Dreamer", "tab:blue"),
+    "tia": MethodEntry(TIAMethod, "tia.agents.tia:TIAWorldModel", "TIA", "tab:red", DISTRACTOR_SIZE_KEYS),
+    "inverse": MethodEntry(InverseMethod, "tia.agents.inverse:InverseWorldModel", "Dreamer-Inverse", "tab:green"),
+}
+ENVS: dict[str, EnvEntry] = {
+    "manyworld": EnvEntry(ManyWorldConfig, "tia/ManyWorld-v0", "tia.envs.manyworld:ManyWorldEnv",
+                          "tia.envs.manyworld:check_config", seeded=False),
+    "dmc": EnvEntry(DMCConfig, "tia/DMC-v0", "tia.envs.dmc:DMCEnv", "tia.envs.dmc:check_config", seeded=True),
+}
+
+
+def resolve(path: str) -> Any:
+    """The attribute a registry entry names as "module:attribute"."""
+    import importlib
+
+    module, _, attribute = path.partition(":")
+    return getattr(importlib.import_module(module), attribute)
 
 
 @dataclass(kw_only=True)
@@ -211,7 +254,8 @@ class Config:
 
 #: Keys that say where and how a run executes, not what it computes.
 EXECUTION_KEYS = ("run_dir", "device", "threads", "logger", "cuda")
-TAGGED_UNIONS = {"method": METHOD_CONFIGS, "env": ENV_CONFIGS}
+TAGGED_UNIONS = {"method": {name: entry.config for name, entry in METHODS.items()},
+                 "env": {name: entry.config for name, entry in ENVS.items()}}
 
 
 # ---- validation ----------------------------------------------------------------------------------
@@ -310,51 +354,28 @@ def _check_consistency(config: Config) -> None:
                           f"(env.time_limit = {config.env.time_limit})")
     if config.device not in ("cpu", "cuda", "auto") and not config.device.startswith("cuda:"):
         raise ConfigError(f"invalid value {config.device!r} for 'device'; valid choices: cpu, cuda, cuda:N, auto")
-    distractor_keys = [k for k in DISTRACTOR_SIZE_KEYS if getattr(config.model, k) is None]
-    if isinstance(config.method, TIAMethod) and distractor_keys:
-        raise ConfigError(f"TIA needs 'model.{distractor_keys[0]}' (the distractor model's size)")
-    if not isinstance(config.method, TIAMethod) and len(distractor_keys) < 3:
-        raise ConfigError(f"'model.disen_*' only applies to method tia, not {config.method.name}")
-    if isinstance(config.env, ManyWorldConfig) and not 0 <= config.env.distractors <= 3:
-        raise ConfigError(f"'env.distractors' must be in 0..3, got {config.env.distractors}")
-    if isinstance(config.env, DMCConfig):
-        check_dmc(config.env)
+    entry = METHODS[config.method.name]
+    missing = [key for key in entry.model_keys if getattr(config.model, key) is None]
+    if missing:
+        raise ConfigError(f"method {config.method.name} needs 'model.{missing[0]}'")
+    for name, other in METHODS.items():
+        stray = [key for key in other.model_keys
+                 if key not in entry.model_keys and getattr(config.model, key) is not None]
+        if stray:
+            raise ConfigError(f"'model.{stray[0]}' only applies to method {name}, not {config.method.name}")
+    check_env(config.env)
 
 
-def check_dmc(env: "DMCConfig") -> None:
-    """Fail early on a DMC env that cannot be built: unknown task, missing or empty video folder."""
-    from tia.envs.backgrounds import (CROP_SUFFIX, EMBEDDED_PREFIX, BackgroundError, embedded_classes, embedded_labels,
-                                      video_files)
-    from tia.envs.dmc import TASKS
-
-    if env.task not in TASKS:
-        raise ConfigError(f"unknown DMC task '{env.task}' for 'env.task'; valid choices: {', '.join(TASKS)}")
-    if env.background != "video":
-        return
-    if env.video_source.startswith(EMBEDDED_PREFIX):
-        name = env.video_source[len(EMBEDDED_PREFIX):]
-        if name not in embedded_classes():
-            raise ConfigError(f"unknown embedded video class '{name}' for 'env.video_source'; valid choices: "
-                              + ", ".join(EMBEDDED_PREFIX + c for c in embedded_classes()))
-        available = len(embedded_labels(name))
-        if env.num_videos > available:
-            raise ConfigError(f"'env.num_videos' is {env.num_videos} but {env.video_source} holds {available} "
-                              "videos; point env.video_source at a folder of videos (e.g. a Kinetics class) "
-                              f"or use {EMBEDDED_PREFIX}{name.removesuffix(CROP_SUFFIX)}{CROP_SUFFIX}")
-        return
-    try:
-        files = video_files(env.video_source)
-    except BackgroundError as error:
-        raise ConfigError(f"'env.video_source': {error}") from None
-    if env.num_videos > len(files):
-        raise ConfigError(f"'env.num_videos' is {env.num_videos} but {env.video_source} holds {len(files)} videos")
+def check_env(env: EnvConfig) -> None:
+    """The env's own checks of its values (an unknown task, a missing video folder...), made by the
+    function its registry entry names, before anything is built."""
+    resolve(ENVS[env.name].check)(env)
 
 
 def env_from_dict(values: dict[str, Any]) -> EnvConfig:
     """A validated env config alone (e.g. an evaluation env), from its plain mapping."""
-    env = _build_tagged(values, ENV_CONFIGS, "env")
-    if isinstance(env, DMCConfig):
-        check_dmc(env)
+    env = _build_tagged(values, TAGGED_UNIONS["env"], "env")
+    check_env(env)
     return env
 
 

@@ -5,5 +5,5 @@ lambda_radv: 20000.0
 lambda_os: 1.5
 adversary_iters: 20
 adversary_lr: 6.0e-4
-disen_kl_scale: 1.0
+distractor_kl_scale: 1.0
 reward_scale: 1.0

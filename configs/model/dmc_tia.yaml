@@ -4,7 +4,7 @@ cnn_depth: 26
 deter: 200
 stoch: 30
 units: 400
-disen_cnn_depth: 26
-disen_deter: 200
-disen_stoch: 30
+distractor_cnn_depth: 26
+distractor_deter: 200
+distractor_stoch: 30
 width: 1.0

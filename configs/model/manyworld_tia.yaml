@@ -4,7 +4,7 @@ cnn_depth: 16
 deter: 120
 stoch: 18
 units: 200
-disen_cnn_depth: 16
-disen_deter: 120
-disen_stoch: 18
+distractor_cnn_depth: 16
+distractor_deter: 120
+distractor_stoch: 18
 width: 1.0

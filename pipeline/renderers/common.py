@@ -7,6 +7,8 @@ import io
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from tia.config import METHODS
+from tia.envs.policies import SCRIPTED_POLICIES
 from tia.rundir import atomic_write_bytes, atomic_write_json
 
 from pipeline.aggregate import final_returns
@@ -15,9 +17,18 @@ from pipeline.renderers import Context
 if TYPE_CHECKING:
     import pandas as pd
 
-METHOD_NAMES = {"dreamer": "Dreamer", "tia": "TIA", "inverse": "Dreamer-Inverse", "random": "Random policy",
-                "servo": "Servo policy"}
-COLOURS = {"tia": "tab:red", "dreamer": "tab:blue", "inverse": "tab:green"}
+
+
+def policy_label(name: str) -> str:
+    """A method's or a scripted reference policy's name in tables and figures, as its registry says."""
+    if name in METHODS:
+        return METHODS[name].label
+    return SCRIPTED_POLICIES[name].label if name in SCRIPTED_POLICIES else name
+
+
+def method_colour(name: str) -> str | None:
+    """A method's colour in figures (None: matplotlib's next colour)."""
+    return METHODS[name].colour if name in METHODS else None
 
 
 def pyplot():

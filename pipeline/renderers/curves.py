@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING, Any
 from tia.models import HALF_LOG_2PI
 
 from pipeline.renderers import Context, register
-from pipeline.renderers.common import (COLOURS, METHOD_NAMES, first_evaluation_returns, mean_band, panel_key, pyplot,
-                                       save_figure)
+from pipeline.renderers.common import (first_evaluation_returns, mean_band, method_colour, panel_key, policy_label,
+                                       pyplot, save_figure)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -52,7 +52,7 @@ def _line_label(keys: list[str], values: tuple) -> str:
 
     method, *conditions = values
     extra = [CONDITIONS[k].format(v) for k, v in zip(keys[1:], conditions) if not pd.isna(v)]
-    return METHOD_NAMES.get(method, method) + (f" ({', '.join(extra)})" if extra else "")
+    return policy_label(method) + (f" ({', '.join(extra)})" if extra else "")
 
 
 def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, title: str,
@@ -69,7 +69,7 @@ def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, title: s
         provenance["panels"][str(panel)] = {}
         keys = _line_keys(rows)
         for values, part in rows.groupby(keys, sort=False, dropna=False):
-            colour = COLOURS.get(values[0]) if len(keys) == 1 else None
+            colour = method_colour(values[0]) if len(keys) == 1 else None
             label = _line_label(keys, values)
             mean_band(ax, part, f"{label} (n={part['run'].nunique()})", color=colour)
             provenance["panels"][str(panel)][label] = sorted(part["run"].dropna().unique().tolist())
@@ -156,7 +156,7 @@ def final_bars(ctx: Context, paper_id: str, x: str, title: str, xlabel: str) -> 
         for method, rows in part.groupby("method", sort=False):
             stats = rows.groupby(x)["value"].agg(["mean", "std"]).reset_index()
             ax.errorbar(stats[x].astype(str), stats["mean"], yerr=stats["std"].fillna(0), marker="o", capsize=3,
-                        label=METHOD_NAMES.get(method, method), color=COLOURS.get(method))
+                        label=policy_label(method), color=method_colour(method))
             provenance[f"{group}/{method}"] = rows["run"].tolist()
         ax.set_title(f"background: {group}")
         ax.set_xlabel(xlabel)
@@ -186,7 +186,7 @@ def fig9b(ctx: Context) -> list[Path]:
     fig, ax = pyplot().subplots(figsize=(5, 3.2))
     labels, data = [], []
     for (method, videos), rows in finals.groupby(["method", "num_videos"], sort=False):
-        labels.append(f"{METHOD_NAMES.get(method, method)}\n{videos:.0f} videos")
+        labels.append(f"{policy_label(method)}\n{videos:.0f} videos")
         data.append(rows["value"].tolist())
     ax.boxplot(data)
     ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)

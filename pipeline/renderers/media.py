@@ -10,7 +10,7 @@ import numpy as np
 from tia.rundir import MEDIA
 
 from pipeline.renderers import Context, register
-from pipeline.renderers.common import METHOD_NAMES, pyplot, save_figure
+from pipeline.renderers.common import policy_label, pyplot, save_figure
 
 PANELS = {"dreamer": [("observation", "observation"), ("reconstruction", "Dreamer reconstruction")],
           "tia": [("observation", "observation"), ("joint", "TIA joint"), ("task", "TIA task model"),
@@ -51,7 +51,7 @@ def reconstruction_figure(ctx: Context, paper_id: str, title: str) -> list[Path]
             ax.set_xticks([])
             ax.set_yticks([])
         axes[r][0].set_ylabel(label, fontsize=7, rotation=0, ha="right", va="center")
-        provenance[f"{METHOD_NAMES[method]} {label}"] = {"run": run.key, "cell": run.cell, "seed": run.seed,
+        provenance[f"{policy_label(method)} {label}"] = {"run": run.key, "cell": run.cell, "seed": run.seed,
                                                           "media": str(path)}
     fig.suptitle(title + " (time left to right; each model shows its own replay sequence)", fontsize=8)
     fig.tight_layout()

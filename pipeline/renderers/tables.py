@@ -7,15 +7,15 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from tia import lambdas
 from tia.config import config_dir
 from tia.returns import mean_std
 from tia.rundir import atomic_write_json, atomic_write_text
 
 from pipeline import dag
 from pipeline.aggregate import final_returns
-from pipeline.experiments import lambda_entries
 from pipeline.renderers import Context, register
-from pipeline.renderers.common import METHOD_NAMES, first_evaluation_returns, panel_key
+from pipeline.renderers.common import first_evaluation_returns, panel_key, policy_label
 from pipeline.stats import welch_t_test
 
 if TYPE_CHECKING:
@@ -57,7 +57,7 @@ def _has_evals(ctx: Context) -> bool:
 
 
 def _column_label(labels: dict[str, Any], keys: tuple[str, ...]) -> str:
-    parts = [METHOD_NAMES.get(labels["method"], labels["method"])]
+    parts = [policy_label(labels["method"])]
     for key in keys:
         value = labels[key]
         parts.append(BACKGROUND_NAMES.get(value, str(value)) if key == "background" else str(value))
@@ -141,7 +141,7 @@ def transfer_table(ctx: Context, paper_id: str, column_keys: tuple[str, ...], gr
             rows.append(row)
         for policy in experiment.references:
             for evaluation in experiment.evaluations:
-                row = [f"{METHOD_NAMES.get(policy, policy)}, {EVAL_NAMES.get(evaluation.name, evaluation.name).lower()}"
+                row = [f"{policy_label(policy)}, {EVAL_NAMES.get(evaluation.name, evaluation.name).lower()}"
                        + (f" ({group})" if group else "")]
                 for column in columns:
                     runs = column_runs.get((column, group), [])
@@ -184,7 +184,7 @@ def table3(ctx: Context) -> list[Path]:
 @register("table2", "TIA's lambda_Radv / lambda_Os per domain (from configs/lambdas.yaml)", "table",
           "configs/lambdas.yaml", lambda ctx: True, from_configs=True)
 def table2(ctx: Context) -> list[Path]:
-    rows = [[e["label"], f"{e['lambda_radv']:g}", f"{e['lambda_os']:g}"] for e in lambda_entries()]
+    rows = [[e["label"], f"{e['lambda_radv']:g}", f"{e['lambda_os']:g}"] for e in lambdas.table()]
     return write_table(ctx, "table2", ["Domain and Task", "λ_Radv", "λ_Os"], rows,
                        "Hyperparameters of TIA per domain, as configured (configs/lambdas.yaml).",
                        # Which file, by content: an absolute path would differ between checkouts.

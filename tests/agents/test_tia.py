@@ -23,8 +23,8 @@ def test_one_backward_pass_equals_the_three_separate_losses():
     terms = wm.losses(random_batch(), agent.optimizers)
     groups = {g.name: g.parameters() for g in agent.groups}
     expected = {}
-    for group, loss in [("model", terms["task_loss"]), ("disen", terms["disen_loss"]),
-                        ("decode", terms["task_loss"] + terms["disen_loss"])]:
+    for group, loss in [("model", terms["task_loss"]), ("distractor", terms["distractor_loss"]),
+                        ("decode", terms["task_loss"] + terms["distractor_loss"])]:
         for p, g in zip(groups[group], torch.autograd.grad(loss, groups[group], retain_graph=True,
                                                            allow_unused=True)):
             expected[id(p)] = torch.zeros_like(p) if g is None else g
@@ -54,7 +54,7 @@ def test_adversary_is_fitted_on_its_own_reward_loss():
 def test_distractor_model_receives_the_adversarial_term():
     no_adversary = world_model_grads(small_agent("tia", "method.lambda_radv=0"))
     adversarial = world_model_grads(small_agent("tia", "method.lambda_radv=1000"))
-    for prefix in ("disen.encoder.", "disen.rssm."):
+    for prefix in ("distractor.encoder.", "distractor.rssm."):
         part = lambda g: {k: v for k, v in g.items() if k.startswith(prefix)}  # noqa: E731
         assert differ(part(no_adversary), part(adversarial)), prefix
     task = lambda g: {k: v for k, v in g.items() if k.startswith(("task.", "reward."))}  # noqa: E731
@@ -66,8 +66,8 @@ def test_task_model_gets_no_gradient_from_the_distractor_only_decoder():
     weighted = world_model_grads(small_agent("tia", "method.lambda_os=10"))
     task = lambda g: {k: v for k, v in g.items() if k.startswith(("task.", "reward."))}  # noqa: E731
     assert_same(task(without), task(weighted))
-    assert differ({k: v for k, v in without.items() if k.startswith("disen.")},
-                  {k: v for k, v in weighted.items() if k.startswith("disen.")})
+    assert differ({k: v for k, v in without.items() if k.startswith("distractor.")},
+                  {k: v for k, v in weighted.items() if k.startswith("distractor.")})
 
 
 def test_joint_decoder_mask_is_a_sigmoid_mix():

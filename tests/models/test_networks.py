@@ -33,8 +33,8 @@ def test_paper_dmc_sizes_match_the_original_parameter_counts():
     assert (dreamer["actor"], dreamer["value"]) == (616_412, 451_601)
     tia = dmc_agent("tia").parameter_counts()
     assert tia["world_model"] == 10_089_662
-    assert {k: tia[k] for k in ("model", "disen", "decode", "adversary")} == {
-        "model": 1_228_631, "disen": 3_517_687, "decode": 5_090_143, "adversary": 253_201}
+    assert {k: tia[k] for k in ("model", "distractor", "decode", "adversary")} == {
+        "model": 1_228_631, "distractor": 3_517_687, "decode": 5_090_143, "adversary": 253_201}
     assert dmc_agent("inverse").parameter_counts()["world_model"] == 3_510_917
 
 

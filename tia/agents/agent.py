@@ -10,28 +10,18 @@ import torch
 from torch import nn
 
 from tia.agents.behavior import Behavior
-from tia.agents.dreamer import DreamerWorldModel
-from tia.agents.inverse import InverseWorldModel
 from tia.agents.optim import OptimGroup, Optimizers
-from tia.agents.tia import TIAWorldModel
 from tia.agents.world_model import Batch, WorldModel
-from tia.config import Config, DreamerMethod, InverseMethod, TIAMethod
+from tia.config import METHODS, Config, resolve
 from tia.models.networks import count_parameters
 from tia.models.rssm import State
-from tia.models.sizes import distractor_sizes, task_sizes
+from tia.models.sizes import task_sizes
 
 
 def build_world_model(config: Config, image_shape: tuple[int, int, int], action_dim: int) -> WorldModel:
+    """The world model of the config's method, as its entry in :data:`tia.config.METHODS` names it."""
     size, _, channels = image_shape
-    task = task_sizes(config.model)
-    method = config.method
-    if isinstance(method, DreamerMethod):
-        return DreamerWorldModel(task, config.agent, size, channels, action_dim)
-    if isinstance(method, TIAMethod):
-        return TIAWorldModel(task, distractor_sizes(config.model), config.agent, method, size, channels, action_dim)
-    if isinstance(method, InverseMethod):
-        return InverseWorldModel(task, config.agent, method, size, channels, action_dim)
-    raise TypeError(f"no world model for {method!r}")
+    return resolve(METHODS[config.method.name].world_model).from_config(config, size, channels, action_dim)
 
 
 class PolicyState(NamedTuple):
@@ -67,7 +57,7 @@ class Agent(nn.Module):
         self.optimizers = Optimizers(self.groups, agent.adam_eps, agent.grad_clip,
                                      fused=on_cuda and config.cuda.fused_adam)
         self.autocast_bf16 = on_cuda and config.cuda.bf16
-        # Order of the original's updates: model (and TIA's disen, decode), actor, value.
+        # Order of the original's updates: model (and TIA's distractor, decode), actor, value.
         self.outer_groups = [g.name for g in self.groups if g.name not in self.world_model.inner_groups]
 
     @property

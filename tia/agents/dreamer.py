@@ -5,10 +5,10 @@ from __future__ import annotations
 import torch
 
 from tia.agents.world_model import Batch, SingleModelWorldModel
-from tia.config import AgentConfig
+from tia.config import AgentConfig, Config
 from tia.models.distributions import unit_normal_log_prob
 from tia.models.networks import ConvDecoder
-from tia.models.sizes import Sizes
+from tia.models.sizes import Sizes, task_sizes
 
 
 class DreamerWorldModel(SingleModelWorldModel):
@@ -17,6 +17,10 @@ class DreamerWorldModel(SingleModelWorldModel):
     def __init__(self, sizes: Sizes, agent: AgentConfig, image_size: int, channels: int, action_dim: int):
         super().__init__(sizes, agent, image_size, channels, action_dim)
         self.decoder = ConvDecoder(self.task.feat_size, sizes.cnn_depth, image_size, channels)
+
+    @classmethod
+    def from_config(cls, config: Config, image_size: int, channels: int, action_dim: int) -> "DreamerWorldModel":
+        return cls(task_sizes(config.model), config.agent, image_size, channels, action_dim)
 
     def observation_terms(self, feat: torch.Tensor, batch: Batch) -> tuple[torch.Tensor, dict]:
         image_ll = unit_normal_log_prob(batch.obs, self.decoder(feat), 3).mean()

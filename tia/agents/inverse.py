@@ -5,10 +5,10 @@ from __future__ import annotations
 import torch
 
 from tia.agents.world_model import Batch, SingleModelWorldModel
-from tia.config import AgentConfig, InverseMethod
+from tia.config import AgentConfig, Config, InverseMethod
 from tia.models.distributions import unit_normal_log_prob
 from tia.models.networks import MLP
-from tia.models.sizes import Sizes
+from tia.models.sizes import Sizes, task_sizes
 
 INVERSE_LAYERS = 4
 
@@ -26,6 +26,10 @@ class InverseWorldModel(SingleModelWorldModel):
         super().__init__(sizes, agent, image_size, channels, action_dim)
         self.method = method
         self.inverse = MLP(2 * self.task.feat_size, action_dim, sizes.units, INVERSE_LAYERS)
+
+    @classmethod
+    def from_config(cls, config: Config, image_size: int, channels: int, action_dim: int) -> "InverseWorldModel":
+        return cls(task_sizes(config.model), config.agent, config.method, image_size, channels, action_dim)
 
     def inverse_target(self, action: torch.Tensor) -> torch.Tensor:
         return action[:, :-1] if self.method.inverse_target == "original" else action[:, 1:]

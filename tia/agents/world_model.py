@@ -16,6 +16,7 @@ from tia.models.networks import MLP, ConvEncoder
 from tia.models.rssm import RSSM, State
 
 if TYPE_CHECKING:
+    from tia.config import Config
     from tia.models.sizes import Sizes
 
 REWARD_LAYERS = 2
@@ -89,6 +90,11 @@ class WorldModel(nn.Module):
         # reward-dissociation figure (Fig. 8).
         self.register_buffer("reward_sum", torch.zeros((), dtype=torch.float64))
         self.register_buffer("reward_count", torch.zeros((), dtype=torch.float64))
+
+    @classmethod
+    def from_config(cls, config: "Config", image_size: int, channels: int, action_dim: int) -> "WorldModel":
+        """The world model a run's config describes (the constructor of :func:`tia.agents.agent.build_world_model`)."""
+        raise NotImplementedError
 
     def optim_groups(self) -> list[OptimGroup]:
         raise NotImplementedError

@@ -15,11 +15,13 @@ from typing import Any
 
 import gymnasium as gym
 
-from tia.config import DMCConfig, EnvConfig, ManyWorldConfig
+from tia.config import ENVS, EnvConfig, compose
 
-# max_episode_steps of the default configs (agent steps); make_env sets that of the config it builds.
-gym.register(id="tia/ManyWorld-v0", entry_point="tia.envs.manyworld:ManyWorldEnv", max_episode_steps=125)
-gym.register(id="tia/DMC-v0", entry_point="tia.envs.dmc:DMCEnv", max_episode_steps=500)
+for _name, _entry in ENVS.items():
+    # The spec's default time limit is that of the env's preset; make_env sets that of the config it builds.
+    _preset = compose([f"env={_name}"])["env"]
+    gym.register(id=_entry.gym_id, entry_point=_entry.entry_point,
+                 max_episode_steps=math.ceil(_preset["time_limit"] / _preset["action_repeat"]))
 
 
 def check_render_mode(render_mode: str | None, metadata: dict[str, Any]) -> None:
@@ -32,8 +34,7 @@ def make_env(config: EnvConfig, seed: int = 0) -> gym.Env:
     and in which order); episodes are seeded at ``reset``."""
     kwargs = {k: v for k, v in dataclasses.asdict(config).items() if k != "name"}
     agent_steps = math.ceil(config.time_limit / config.action_repeat)
-    if isinstance(config, ManyWorldConfig):
-        return gym.make("tia/ManyWorld-v0", max_episode_steps=agent_steps, **kwargs)
-    if isinstance(config, DMCConfig):
-        return gym.make("tia/DMC-v0", max_episode_steps=agent_steps, seed=seed, **kwargs)
-    raise TypeError(f"no env for {config!r}")
+    entry = ENVS[config.name]
+    if entry.seeded:
+        kwargs["seed"] = seed
+    return gym.make(entry.gym_id, max_episode_steps=agent_steps, **kwargs)

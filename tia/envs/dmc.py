@@ -27,8 +27,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import gymnasium as gym
 import numpy as np
 
+from tia.config import ConfigError, DMCConfig
 from tia.envs import check_render_mode
-from tia.envs.backgrounds import STREAMS, Background, NoiseBackground, VideoBackground, load_videos
+from tia.envs.backgrounds import (CROP_SUFFIX, EMBEDDED_PREFIX, STREAMS, Background, BackgroundError, NoiseBackground,
+                                  VideoBackground, embedded_classes, embedded_labels, load_videos, video_files)
 
 #: The paper's tasks: name -> (dm_control domain, task).
 TASKS = {
@@ -46,6 +48,31 @@ TASKS = {
 #: Domains whose floor the original recoloured dark grey (materials_white_floor.xml): sky replaced only.
 GREY_FLOOR_DOMAINS = ("cheetah", "walker", "hopper")
 BACKGROUNDS = ("none", "noise", "video")
+
+
+def check_config(env: DMCConfig) -> None:
+    """Fail early on a DMC env that cannot be built: unknown task, missing or empty video folder."""
+    if env.task not in TASKS:
+        raise ConfigError(f"unknown DMC task '{env.task}' for 'env.task'; valid choices: {', '.join(TASKS)}")
+    if env.background != "video":
+        return
+    if env.video_source.startswith(EMBEDDED_PREFIX):
+        name = env.video_source[len(EMBEDDED_PREFIX):]
+        if name not in embedded_classes():
+            raise ConfigError(f"unknown embedded video class '{name}' for 'env.video_source'; valid choices: "
+                              + ", ".join(EMBEDDED_PREFIX + c for c in embedded_classes()))
+        available = len(embedded_labels(name))
+        if env.num_videos > available:
+            raise ConfigError(f"'env.num_videos' is {env.num_videos} but {env.video_source} holds {available} "
+                              "videos; point env.video_source at a folder of videos (e.g. a Kinetics class) "
+                              f"or use {EMBEDDED_PREFIX}{name.removesuffix(CROP_SUFFIX)}{CROP_SUFFIX}")
+        return
+    try:
+        files = video_files(env.video_source)
+    except BackgroundError as error:
+        raise ConfigError(f"'env.video_source': {error}") from None
+    if env.num_videos > len(files):
+        raise ConfigError(f"'env.num_videos' is {env.num_videos} but {env.video_source} holds {len(files)} videos")
 
 _STOCK_GRID = 'rgb1=".1 .2 .3" rgb2=".2 .3 .4" width="300" height="300" mark="edge" markrgb=".2 .3 .4"'
 _BLUE_GRID = 'rgb1=".1 .1 .4" rgb2=".2 .2 .8" width="300" height="300" mark="edge" markrgb=".1 .1 .4"'

@@ -37,6 +37,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from tia.config import ConfigError, ManyWorldConfig
 from tia.envs import check_render_mode
 
 ARENA_HALF = 0.3  # half-width of the visible floor, metres
@@ -48,6 +49,12 @@ REWARD_LENGTH_SCALE = 0.2
 PHYSICS_STEPS_PER_ENV_STEP = 5
 DISTRACTOR_COLOURS = ("1 0.85 0.1 1", "0.15 0.75 0.15 1", "0.6 0.25 0.85 1")
 MAX_DISTRACTORS = len(DISTRACTOR_COLOURS)
+
+
+def check_config(env: ManyWorldConfig) -> None:
+    """Fail early on a distractor count the scene cannot hold."""
+    if not 0 <= env.distractors <= MAX_DISTRACTORS:
+        raise ConfigError(f"'env.distractors' must be in 0..{MAX_DISTRACTORS}, got {env.distractors}")
 DISTRACTOR_SPEED_RANGE = (0.4, 0.9)  # fraction of the target block's top speed
 
 

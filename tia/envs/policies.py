@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -18,6 +18,8 @@ class Policy(Protocol):
 
 class RandomPolicy:
     """Uniform random actions over the action box, seeded per episode."""
+
+    label: ClassVar[str] = "Random policy"  # its name in tables and figures
 
     def __init__(self) -> None:
         self._space: gym.spaces.Box | None = None
@@ -39,6 +41,8 @@ class ServoPolicy:
     Full command while farther than ``gain_distance`` from the goal, proportional inside it; with the
     env's velocity-like dynamics this stops on the goal without overshoot.
     """
+
+    label: ClassVar[str] = "Servo policy"  # its name in tables and figures
 
     def __init__(self, gain_distance: float = 0.05) -> None:
         self.gain_distance = gain_distance

@@ -29,5 +29,5 @@ def task_sizes(model: ModelConfig) -> Sizes:
 def distractor_sizes(model: ModelConfig) -> Sizes:
     """TIA's distractor model (a validated config has all of tia.config.DISTRACTOR_SIZE_KEYS for TIA)."""
     w = model.width
-    return Sizes(_scale(model.disen_cnn_depth, w), _scale(model.disen_deter, w), _scale(model.disen_stoch, w),
-                 _scale(model.units, w))
+    return Sizes(_scale(model.distractor_cnn_depth, w), _scale(model.distractor_deter, w),
+                 _scale(model.distractor_stoch, w), _scale(model.units, w))
