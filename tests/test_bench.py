@@ -1,11 +1,30 @@
-from tia.bench import main
+import json
+
+import pytest
+
+from tia.bench import PRESETS, main, preset_overrides
+from tia.config import load
 
 
-def test_bench_prints_every_figure_of_the_update(capsys):
+def test_bench_prints_every_figure_of_the_update(capsys, tmp_path):
+    path = tmp_path / "bench.json"
     assert main(["--sizes", "manyworld", "--methods", "dreamer,tia", "--batch", "2x8", "--repeats", "1",
-                 "--env-steps", "20", "--sections", "learner", "--devices", "cpu"]) == 0
+                 "--env-steps", "20", "--sections", "learner", "--devices", "cpu", "--json", str(path)]) == 0
     out = capsys.readouterr().out
-    for column in ("wm_update_s", "behaviour_update_s", "updates_per_s", "train_step_s", "achieved_gflops",
-                   "matmul_gflops", "fraction_of_matmul", "collect_env_steps_per_s", "peak_rss_gib"):
+    for column in ("updates_per_s", "world_model_share", "adversary_share", "imagination_share", "optimizer_share",
+                   "train_step_s", "achieved_gflops", "matmul_gflops", "fraction_of_matmul",
+                   "collect_env_steps_per_s", "peak_rss_gib"):
         assert column in out
     assert out.count("| manyworld |") == 2 and "error" not in out
+    dreamer, tia = json.loads(path.read_text())
+    parts = ("world_model_share", "adversary_share", "imagination_share", "optimizer_share")
+    for result in (dreamer, tia):
+        assert sum(result[p] for p in parts) == pytest.approx(1.0)
+    assert dreamer["adversary_share"] == 0 and tia["adversary_share"] > 0
+
+
+def test_the_mini_preset_measures_the_miniature_experiments_settings():
+    config = load(["method=dreamer", "model=manyworld_dreamer", *preset_overrides("mini")])
+    assert PRESETS["mini"]["experiment"] == "mini_manyworld"
+    assert (config.budget.batch_size, config.budget.batch_length) == (16, 32)
+    assert (config.model.width, config.agent.imagine_starts, config.agent.free_nats) == (0.5, 64, 1.0)

@@ -1,7 +1,8 @@
 """Speed and memory of the learner: ``python -m tia.bench [options]``.
 
-For each method and model size it prints the world-model and behaviour parts of one update, the
-updates per second, the seconds of one whole training step (replay sampling, the copy to the
+For each method and model size it prints the updates per second, the share of an update spent in
+the world model (its losses and backward pass), TIA's adversary (its inner Adam steps), imagination
+(the behaviour learner's rollout, losses and backward pass) and the optimiser steps, the seconds of one whole training step (replay sampling, the copy to the
 device, the update and the read of its metrics, as the trainer runs a phase), the achieved
 GFLOP/s of the update (FLOPs counted by torch's flop counter) beside the GFLOP/s of a large fp32
 matrix multiply on the same threads in the same process (the practical limit), the env steps per
@@ -10,6 +11,7 @@ configuration runs in a fresh subprocess so that its peak memory is its own.
 
     python -m tia.bench      # Dreamer and TIA at the ManyWorld and DMC sizes, CPU (and CUDA if present)
     python -m tia.bench --sizes manyworld --methods dreamer,tia,inverse --batch 16x32 --repeats 5
+    python -m tia.bench --preset mini   # the CPU miniature's exact settings (mini_manyworld's runs)
 """
 
 from __future__ import annotations
@@ -27,7 +29,20 @@ SIZES = {
     "manyworld": ([], (32, 32, 3), 2),
     "dmc": (["env.image_size=64", "env.time_limit=1000", "env.action_repeat=2"], (64, 64, 3), 6),
 }
+#: Presets: the experiment whose settings (budget, overrides) a preset measures, and its size and threads.
+PRESETS = {"mini": {"experiment": "mini_manyworld", "size": "manyworld", "threads": 1}}
 MATMUL_SIZE = 4096
+
+
+def preset_overrides(name: str) -> list[str]:
+    """The config overrides of a preset: its experiment's budget and shared overrides, read from the
+    experiment file so the benchmark measures exactly what that experiment trains."""
+    import yaml
+
+    from tia.config import config_dir
+
+    spec = yaml.safe_load((config_dir() / "experiment" / f"{PRESETS[name]['experiment']}.yaml").read_text())
+    return [f"budget={spec.get('budget', 'paper')}", *spec.get("overrides", [])]
 
 
 def matmul_gflops(device: str, repeats: int = 5) -> float:
@@ -53,7 +68,7 @@ def _sync(device: str) -> None:
 
 
 def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int, int] | None,
-             repeats: int, env_steps: int) -> dict[str, Any]:
+             repeats: int, env_steps: int, overrides: list[str]) -> dict[str, Any]:
     import numpy as np
     import torch
     from torch.utils.flop_counter import FlopCounterMode
@@ -64,8 +79,8 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
 
     if threads:
         torch.set_num_threads(threads)
-    overrides, obs_shape, action_dim = SIZES[size]
-    config = load([f"method={method}", f"model={size}_{method}", *overrides])
+    size_overrides, obs_shape, action_dim = SIZES[size]
+    config = load([f"method={method}", f"model={size}_{method}", *size_overrides, *overrides])
     batch_size, length = batch or (config.budget.batch_size, config.budget.batch_length)
     torch.manual_seed(0)
     agent = Agent(config, obs_shape, action_dim, device)
@@ -74,8 +89,23 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
                      "action": rng.uniform(-1, 1, (batch_size, length, action_dim)).astype(np.float32),
                      "reward": rng.uniform(0, 1, (batch_size, length)).astype(np.float32)}, torch.device(device))
     wm = agent.world_model
+    adversary_s = [0.0]
+    if hasattr(wm, "fit_adversary"):  # time TIA's inner adversary steps inside the world-model part
+        fit_adversary = wm.fit_adversary
 
-    def update() -> tuple[float, float, float]:
+        def timed_fit_adversary(*args):
+            _sync(device)
+            start = time.perf_counter()
+            out = fit_adversary(*args)
+            _sync(device)
+            adversary_s[0] += time.perf_counter() - start
+            return out
+
+        wm.fit_adversary = timed_fit_adversary
+
+    def update() -> tuple[float, float, float, float]:
+        """Seconds of (world model without the adversary, adversary, imagination, optimiser steps)."""
+        adversary_s[0] = 0.0
         _sync(device)
         t0 = time.perf_counter()
         agent.optimizers.zero_grad()
@@ -83,25 +113,27 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
         _sync(device)
         t1 = time.perf_counter()
         start = post.map(lambda x: x.reshape(-1, x.shape[-1]))
+        if config.agent.imagine_starts:
+            start = start.map(lambda x: x[:config.agent.imagine_starts])
         agent.behavior.compute_gradients(wm.task.rssm, wm.reward, start, wm)
         _sync(device)
         t2 = time.perf_counter()
         agent.apply_gradients()
         _sync(device)
-        return t1 - t0, t2 - t1, time.perf_counter() - t2
+        return t1 - t0 - adversary_s[0], adversary_s[0], t2 - t1, time.perf_counter() - t2
 
     update()  # warm-up: allocator, kernels, oneDNN primitives
     with FlopCounterMode(display=False) as counter:
         update()
     flops = counter.get_total_flops()
     times = np.array([update() for _ in range(repeats)])
-    wm_s, behaviour_s, apply_s = np.median(times, axis=0)
     total = float(np.median(times.sum(1)))
+    shares = times.sum(0) / times.sum()
     limit = matmul_gflops(device)
     result = {"method": method, "size": size, "device": device, "threads": torch.get_num_threads(),
               "batch": f"{batch_size}x{length}", "world_model_params": agent.parameter_counts()["world_model"],
-              "wm_update_s": float(wm_s), "behaviour_update_s": float(behaviour_s), "apply_s": float(apply_s),
-              "update_s": total, "updates_per_s": 1 / total, "update_gflop": flops / 1e9,
+              "world_model_share": shares[0], "adversary_share": shares[1], "imagination_share": shares[2],
+              "optimizer_share": shares[3], "update_s": total, "updates_per_s": 1 / total, "update_gflop": flops / 1e9,
               "achieved_gflops": flops / total / 1e9, "matmul_gflops": limit,
               "fraction_of_matmul": flops / total / 1e9 / limit}
     result["train_step_s"] = _train_step_time(agent, config, device, batch_size, length, obs_shape, repeats)
@@ -222,8 +254,8 @@ def run_isolated(**kwargs) -> dict[str, Any]:
 
 
 COLUMNS = [("method", "{}"), ("size", "{}"), ("device", "{}"), ("threads", "{}"), ("batch", "{}"),
-           ("world_model_params", "{:,}"), ("wm_update_s", "{:.3f}"), ("behaviour_update_s", "{:.3f}"),
-           ("updates_per_s", "{:.2f}"), ("train_step_s", "{:.3f}"), ("achieved_gflops", "{:.1f}"),
+           ("world_model_params", "{:,}"), ("updates_per_s", "{:.2f}"), ("world_model_share", "{:.0%}"),
+           ("adversary_share", "{:.0%}"), ("imagination_share", "{:.0%}"), ("optimizer_share", "{:.0%}"), ("train_step_s", "{:.3f}"), ("achieved_gflops", "{:.1f}"),
            ("matmul_gflops", "{:.1f}"),
            ("fraction_of_matmul", "{:.0%}"), ("collect_env_steps_per_s", "{:.0f}"), ("peak_rss_gib", "{:.2f}"),
            ("peak_gpu_mem_gib", "{:.2f}")]
@@ -243,6 +275,9 @@ def format_table(results: list[dict[str, Any]]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--preset", default=None, choices=sorted(PRESETS),
+                        help="an experiment's exact settings: mini = mini_manyworld (ManyWorld size, its budget's "
+                             "batch, its overrides, 1 thread); --sizes, --batch and --threads are then not used")
     parser.add_argument("--methods", default="dreamer,tia", help="comma-separated: dreamer, tia, inverse")
     parser.add_argument("--sizes", default="manyworld,dmc", help=f"comma-separated: {', '.join(SIZES)}")
     parser.add_argument("--devices", default="auto", help="cpu, cuda, or auto (cpu, plus cuda if present)")
@@ -260,6 +295,11 @@ def main(argv: list[str] | None = None) -> int:
         if bad:
             parser.error(f"unknown {name} '{bad[0]}'; valid choices: {', '.join(valid)}")
     batch = tuple(int(x) for x in args.batch.lower().split("x")) if args.batch else None
+    overrides: list[str] = []
+    if args.preset:
+        preset = PRESETS[args.preset]
+        sizes, batch, args.threads = [preset["size"]], None, preset["threads"]
+        overrides = preset_overrides(args.preset)
     if args.devices == "auto":
         import torch
 
@@ -274,7 +314,8 @@ def main(argv: list[str] | None = None) -> int:
                 for method in methods:
                     print(f"measuring {method} at the {size} size on {device} ...", file=sys.stderr, flush=True)
                     results.append(run_isolated(method=method, size=size, device=device, threads=args.threads,
-                                                batch=batch, repeats=args.repeats, env_steps=args.env_steps))
+                                                batch=batch, repeats=args.repeats, env_steps=args.env_steps,
+                                                overrides=overrides))
         print(format_table(results))
     if "envs" in sections:
         print(env_table(args.env_agent_steps))
