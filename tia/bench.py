@@ -2,12 +2,13 @@
 
 For each method and model size it prints the updates per second, the share of an update spent in
 the world model (its losses and backward pass), TIA's adversary (its inner Adam steps), imagination
-(the behaviour learner's rollout, losses and backward pass) and the optimiser steps, the seconds of one whole training step (replay sampling, the copy to the
-device, the update and the read of its metrics, as the trainer runs a phase), the achieved
-GFLOP/s of the update (FLOPs counted by torch's flop counter) beside the GFLOP/s of a large fp32
-matrix multiply on the same threads in the same process (the practical limit), the env steps per
-second of collection (env + rendering + policy), and the peak resident memory. Every
-configuration runs in a fresh subprocess so that its peak memory is its own.
+(the behaviour learner's rollout, losses and backward pass) and the optimiser steps, the seconds
+of one whole training step (replay sampling, the copy to the device, the update and the read of
+its metrics, as the trainer runs a phase), the achieved GFLOP/s of the update (FLOPs counted by
+torch's flop counter) beside the GFLOP/s of a large fp32 matrix multiply on the same threads in
+the same process (the practical limit), the env steps per second of collection (env + rendering
++ policy), and the peak resident memory. Every configuration runs in a fresh subprocess so that
+its peak memory is its own.
 
     python -m tia.bench      # Dreamer and TIA at the ManyWorld and DMC sizes, CPU (and CUDA if present)
     python -m tia.bench --sizes manyworld --methods dreamer,tia,inverse --batch 16x32 --repeats 5
@@ -255,8 +256,8 @@ def run_isolated(**kwargs) -> dict[str, Any]:
 
 COLUMNS = [("method", "{}"), ("size", "{}"), ("device", "{}"), ("threads", "{}"), ("batch", "{}"),
            ("world_model_params", "{:,}"), ("updates_per_s", "{:.2f}"), ("world_model_share", "{:.0%}"),
-           ("adversary_share", "{:.0%}"), ("imagination_share", "{:.0%}"), ("optimizer_share", "{:.0%}"), ("train_step_s", "{:.3f}"), ("achieved_gflops", "{:.1f}"),
-           ("matmul_gflops", "{:.1f}"),
+           ("adversary_share", "{:.0%}"), ("imagination_share", "{:.0%}"), ("optimizer_share", "{:.0%}"),
+           ("train_step_s", "{:.3f}"), ("achieved_gflops", "{:.1f}"), ("matmul_gflops", "{:.1f}"),
            ("fraction_of_matmul", "{:.0%}"), ("collect_env_steps_per_s", "{:.0f}"), ("peak_rss_gib", "{:.2f}"),
            ("peak_gpu_mem_gib", "{:.2f}")]
 
