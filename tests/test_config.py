@@ -58,3 +58,31 @@ def test_from_dict_rejects_unknown_and_missing_keys():
     values["method"]["name"] = "planet"
     with pytest.raises(ConfigError, match="unknown method 'planet'; valid choices: dreamer, tia, inverse"):
         from_dict(values)
+
+
+def test_every_registered_method_and_env_has_its_presets_and_builds():
+    from tia.agents.agent import build_world_model
+    from tia.agents.world_model import WorldModel
+    from tia.config import ENVS, METHODS, config_dir, resolve
+    from tia.envs import make_env
+
+    assert sorted(METHODS) == sorted(p.stem for p in (config_dir() / "method").glob("*.yaml"))
+    assert sorted(ENVS) == sorted(p.stem for p in (config_dir() / "env").glob("*.yaml"))
+    for name, entry in METHODS.items():
+        config = load([f"method={name}", "model.width=0.25"])
+        assert isinstance(config.method, entry.config)
+        world_model = build_world_model(config, (32, 32, 3), 2)
+        assert type(world_model) is resolve(entry.world_model) and isinstance(world_model, WorldModel)
+    for name, entry in ENVS.items():
+        config = load([f"env={name}", "env.time_limit=1000"])
+        assert isinstance(config.env, entry.config)
+        env = make_env(config.env, seed=0)
+        assert env.spec.id == entry.gym_id and env.spec.max_episode_steps == 1000 // config.env.action_repeat
+        env.close()
+
+
+def test_a_methods_model_keys_are_refused_for_other_methods_by_its_entry():
+    values = compose(["method=inverse"])
+    values["model"]["distractor_stoch"] = 4
+    with pytest.raises(ConfigError, match="'model.distractor_stoch' only applies to method tia, not inverse"):
+        from_dict(values)

@@ -60,7 +60,6 @@ class DMCConfig:
     camera: int  # camera id (the original: 0 for every domain)
 
 
-EnvConfig = Union[ManyWorldConfig, DMCConfig]
 
 
 # ---- methods -------------------------------------------------------------------------------------
@@ -95,7 +94,6 @@ class InverseMethod:
     inverse_target: Literal["original", "corrected"]
 
 
-MethodConfig = Union[DreamerMethod, TIAMethod, InverseMethod]
 
 
 # ---- networks, learning, budget ------------------------------------------------------------------
@@ -152,6 +150,9 @@ ENVS: dict[str, EnvEntry] = {
                           "tia.envs.manyworld:check_config", seeded=False),
     "dmc": EnvEntry(DMCConfig, "tia/DMC-v0", "tia.envs.dmc:DMCEnv", "tia.envs.dmc:check_config", seeded=True),
 }
+# The config sections a run may hold, as the registry lists them.
+MethodConfig = Union[tuple(entry.config for entry in METHODS.values())]  # type: ignore[valid-type]
+EnvConfig = Union[tuple(entry.config for entry in ENVS.values())]  # type: ignore[valid-type]
 
 
 def resolve(path: str) -> Any:

@@ -71,3 +71,15 @@ def test_video_count_figures_split_by_count(store):
     boxes = render(store, "fig9b", finals)["cells"]  # one box per method and count
     assert list(boxes) == [f"{m}\n{n} videos" for m in ("Dreamer", "TIA") for n in (16, 64, 737)]
     assert boxes["TIA\n737 videos"] == [739.0]
+
+
+def test_tables_and_figures_name_methods_and_policies_as_their_registries_do(monkeypatch):
+    from tia.config import METHODS, MethodEntry
+
+    from pipeline.renderers.common import method_colour, policy_label
+
+    assert [policy_label(name) for name in ("dreamer", "tia", "inverse", "random", "servo", "other")] == [
+        "Dreamer", "TIA", "Dreamer-Inverse", "Random policy", "Servo policy", "other"]
+    assert method_colour("tia") == METHODS["tia"].colour and method_colour("random") is None
+    monkeypatch.setitem(METHODS, "planet", MethodEntry(object, "x:y", "PlaNet", "tab:purple"))
+    assert (policy_label("planet"), method_colour("planet")) == ("PlaNet", "tab:purple")
