@@ -116,8 +116,9 @@ DISTRACTOR_SIZE_KEYS = ("distractor_cnn_depth", "distractor_deter", "distractor_
 
 
 # ---- the registry of methods and envs ------------------------------------------------------------
-# Implementations are named "module:attribute" and imported only where they are used, so reading a
-# config never imports torch, MuJoCo or an env.
+# Implementations are named "module:attribute" and imported only where they are used (the agent's
+# world model, make_env's env, the env's own checks when its config is validated): the config names
+# what implements a method or an env without importing torch, and no env is imported at import time.
 @dataclass(frozen=True)
 class MethodEntry:
     """One method: what reads its config, trains it and names it in tables and figures."""

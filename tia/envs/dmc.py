@@ -74,6 +74,7 @@ def check_config(env: DMCConfig) -> None:
     if env.num_videos > len(files):
         raise ConfigError(f"'env.num_videos' is {env.num_videos} but {env.video_source} holds {len(files)} videos")
 
+
 _STOCK_GRID = 'rgb1=".1 .2 .3" rgb2=".2 .3 .4" width="300" height="300" mark="edge" markrgb=".2 .3 .4"'
 _BLUE_GRID = 'rgb1=".1 .1 .4" rgb2=".2 .2 .8" width="300" height="300" mark="edge" markrgb=".1 .1 .4"'
 _GREY_GRID = 'rgb1=".1 .1 .1" rgb2=".2 .2 .2" width="300" height="300" mark="edge" markrgb=".2 .2 .2"'
