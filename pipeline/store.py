@@ -26,6 +26,7 @@ from typing import Any
 
 from tia.rundir import atomic_write_json
 
+
 def _paper_reference() -> Path:
     checkout = Path(__file__).resolve().parents[1] / "results" / "paper_reference.yaml"
     return checkout if checkout.is_file() else Path(__file__).resolve().parent / "reference" / "paper_reference.yaml"
@@ -34,6 +35,7 @@ def _paper_reference() -> Path:
 #: The one file that holds the paper's numbers, each labelled with its place in the paper: the
 #: checkout's, or the copy an installed wheel ships as pipeline/reference.
 PAPER_REFERENCE = _paper_reference()
+
 
 @dataclass(frozen=True)
 class Store:

@@ -60,8 +60,6 @@ class DMCConfig:
     camera: int  # camera id (the original: 0 for every domain)
 
 
-
-
 # ---- methods -------------------------------------------------------------------------------------
 @dataclass(kw_only=True)
 class DreamerMethod:
@@ -92,8 +90,6 @@ class InverseMethod:
     # (reference section 3: it is an input of s_t, so the head can read it from s_t alone);
     # "corrected": predict action[t+1], the action that connects s_t to s_t+1.
     inverse_target: Literal["original", "corrected"]
-
-
 
 
 # ---- networks, learning, budget ------------------------------------------------------------------

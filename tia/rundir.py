@@ -47,6 +47,7 @@ EVALS = "evals"
 class RunDirError(ValueError):
     """A run-directory file that exists but cannot be used; the message names it and what to do."""
 
+
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 

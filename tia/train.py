@@ -328,7 +328,6 @@ class Trainer:
             self.tensorboard.close()
 
 
-
 class _Progress:
     """One status line: env steps, updates/s, last evaluation return, ETA (tqdm)."""
 

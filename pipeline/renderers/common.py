@@ -18,7 +18,6 @@ if TYPE_CHECKING:
     import pandas as pd
 
 
-
 def policy_label(name: str) -> str:
     """A method's or a scripted reference policy's name in tables and figures, as its registry says."""
     if name in METHODS:

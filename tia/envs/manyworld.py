@@ -49,13 +49,13 @@ REWARD_LENGTH_SCALE = 0.2
 PHYSICS_STEPS_PER_ENV_STEP = 5
 DISTRACTOR_COLOURS = ("1 0.85 0.1 1", "0.15 0.75 0.15 1", "0.6 0.25 0.85 1")
 MAX_DISTRACTORS = len(DISTRACTOR_COLOURS)
+DISTRACTOR_SPEED_RANGE = (0.4, 0.9)  # fraction of the target block's top speed
 
 
 def check_config(env: ManyWorldConfig) -> None:
     """Fail early on a distractor count the scene cannot hold."""
     if not 0 <= env.distractors <= MAX_DISTRACTORS:
         raise ConfigError(f"'env.distractors' must be in 0..{MAX_DISTRACTORS}, got {env.distractors}")
-DISTRACTOR_SPEED_RANGE = (0.4, 0.9)  # fraction of the target block's top speed
 
 
 def _block(name: str, rgba: str, height: float) -> str:

@@ -83,4 +83,3 @@ class TanhNormal:
         draws = self.rsample((samples,))  # (samples, *B, A)
         best = self.log_prob(draws).argmax(0)  # (*B,)
         return torch.gather(draws, 0, best[None, ..., None].expand(1, *draws.shape[1:])).squeeze(0)
-
