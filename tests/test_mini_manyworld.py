@@ -1,5 +1,6 @@
 """End to end: the miniature Table 4 from scratch (`python -m pipeline run mini_manyworld`, then
-`figures`), checked cell by cell. About 25 minutes on 2 cores; CI runs it after the unit tests."""
+`figures`), checked cell by cell. 25 (AMD EPYC) to 50 (Intel Xeon) minutes on 2 cores; CI runs it after
+the unit tests."""
 
 import json
 from pathlib import Path
