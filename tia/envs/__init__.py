@@ -4,7 +4,8 @@
 Gymnasium (``tia/ManyWorld-v0``, ``tia/DMC-v0``) and passes ``gymnasium.utils.env_checker.check_env``:
 ``gym.make("tia/DMC-v0", task="walker_run", render_mode="rgb_array")`` works with Gymnasium's
 wrappers (``RecordVideo``...). The time limit is the env's own (``time_limit`` env steps, i.e.
-``time_limit / action_repeat`` agent steps) and is also the spec's ``max_episode_steps``.
+``time_limit / action_repeat`` agent steps, after which it truncates); ``make_env`` also sets it as
+the spec's ``max_episode_steps``.
 """
 
 from __future__ import annotations
@@ -15,13 +16,10 @@ from typing import Any
 
 import gymnasium as gym
 
-from tia.config import ENVS, EnvConfig, compose
+from tia.config import ENVS, EnvConfig
 
-for _name, _entry in ENVS.items():
-    # The spec's default time limit is that of the env's preset; make_env sets that of the config it builds.
-    _preset = compose([f"env={_name}"])["env"]
-    gym.register(id=_entry.gym_id, entry_point=_entry.entry_point,
-                 max_episode_steps=math.ceil(_preset["time_limit"] / _preset["action_repeat"]))
+for _entry in ENVS.values():
+    gym.register(id=_entry.gym_id, entry_point=_entry.entry_point)
 
 
 def check_render_mode(render_mode: str | None, metadata: dict[str, Any]) -> None:
