@@ -102,6 +102,11 @@ def _why_changed(node: Node, previous: dict[str, Any]) -> str:
         old, new = identity(previous["config"]), identity(node.payload.config)
         diff = first_difference(old, new)
         return f"config changed ({diff[0]}: {diff[1]!r} -> {diff[2]!r})" if diff else "config changed"
+    diff = first_difference(previous["payload"], dataclasses.asdict(node.payload)) if "payload" in previous else None
+    if diff and diff[0] == "run":
+        return "the run it evaluates changed"
+    if diff:
+        return f"config changed ({diff[0]}: {diff[1]!r} -> {diff[2]!r})"
     return "config changed (an input changed)"
 
 
@@ -109,4 +114,6 @@ def manifest_entry(node: Node) -> dict[str, Any]:
     entry: dict[str, Any] = {"key": node.key, "kind": node.kind, "learner": LEARNER_VERSION}
     if node.kind == TRAIN:
         entry["config"] = to_dict(node.payload.config)
+    else:  # what the stage evaluates, so that a change can be named
+        entry["payload"] = dataclasses.asdict(node.payload)
     return entry

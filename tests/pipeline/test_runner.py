@@ -156,6 +156,14 @@ def test_run_then_rerun_does_nothing_twice_and_explains_changes(configs, store, 
     rows = {node.slot: (state, reason) for node, state, reason in runner.plan(experiments.load("tiny"), store)}
     assert rows["train|env.distractors=0,method=dreamer|seed=0"] == ("to run",
                                                                      "config changed (agent.horizon: 15 -> 10)")
+    assert rows["eval|in_domain|env.distractors=0,method=dreamer|seed=0"] == ("to run", "the run it evaluates changed")
+    evaluations = [{**TINY_EXPERIMENT["evaluations"][0], "episodes": 2}, TINY_EXPERIMENT["evaluations"][1]]
+    configs("tiny", {**TINY_EXPERIMENT, "evaluations": evaluations})
+    rows = {node.slot: (state, reason) for node, state, reason in runner.plan(experiments.load("tiny"), store)}
+    assert rows["eval|in_domain|env.distractors=0,method=dreamer|seed=0"] == ("to run",
+                                                                              "config changed (episodes: 1 -> 2)")
+    assert rows["reference|servo|in_domain|manyworld, 0 distractors"] == ("to run", "config changed (episodes: 1 -> 2)")
+    assert rows["eval|transfer|env.distractors=0,method=dreamer|seed=0"] == ("done", "")
 
 
 def test_learner_change_is_named(configs, store, monkeypatch):
