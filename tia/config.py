@@ -441,7 +441,7 @@ class _ComposeCache:
 
         root = config_dir()
         files = sorted(p for p in root.rglob("*") if p.is_file())
-        stamp = (str(root), tuple((str(p), p.stat().st_mtime_ns, p.stat().st_size) for p in files))
+        stamp = (str(root), tuple((str(p), s.st_mtime_ns, s.st_size) for p in files for s in (p.stat(),)))
         if stamp != self._stamp:  # hash the bytes again only when a file may have changed
             digest = hashlib.sha256(importlib.metadata.version("hydra-core").encode())
             for path in files:

@@ -49,5 +49,5 @@ def overrides(config: dict[str, Any]) -> list[str]:
         if _matches(selector, config):
             return [f"method.{key}={entry[key]}" for key in VALUE_KEYS]
     env = config["env"]
-    raise ConfigError(f"no lambda_radv/lambda_os in configs/lambdas.yaml for TIA on {env['name']} "
+    raise ConfigError(f"no {'/'.join(VALUE_KEYS)} in configs/lambdas.yaml for TIA on {env['name']} "
                       f"({env.get('task', env.get('distractors'))}); add an entry or set them in the cell")
