@@ -51,10 +51,11 @@ def check_writable(*folders: Path) -> None:
 def check_outputs(experiment: Experiment) -> None:
     from pipeline.renderers import RENDERERS
 
-    bad = [o for o in experiment.outputs if o not in RENDERERS]
-    if bad:
-        raise ExperimentError(f"experiment '{experiment.name}': unknown output '{bad[0]}'; valid paper ids: "
-                              f"{', '.join(sorted(RENDERERS))}")
+    for part in experiment.parts:
+        bad = [o for o in part.outputs if o not in RENDERERS]
+        if bad:
+            raise ExperimentError(f"experiment '{part.name}': unknown output '{bad[0]}'; valid paper ids: "
+                                  f"{', '.join(sorted(RENDERERS))}")
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -66,7 +67,9 @@ def cmd_list(args: argparse.Namespace) -> int:
             print(f"{name:<24} {'-':>5} {'-':>14}  invalid: {error}")
             continue
         steps = sum(run.config.budget.steps for run in experiment.runs)
-        print(f"{name:<24} {len(experiment.runs):>5} {steps:>14,}  {', '.join(experiment.outputs)}")
+        what = (f"{', '.join(experiment.outputs)}" if not experiment.members
+                else f"composed of {', '.join(part.name for part in experiment.parts)}")
+        print(f"{name:<24} {len(experiment.runs):>5} {steps:>14,}  {what}")
         if experiment.description:
             text = " ".join(experiment.description.split())
             print(f"{'':<46}{text[:110] + ('...' if len(text) > 110 else '')}")
@@ -74,7 +77,18 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def slurm_settings(experiment: Experiment, args: argparse.Namespace) -> SlurmSettings:
-    """Resources per job: configs/slurm/<budget>.yaml, then the experiment's slurm block, then the flags."""
+    """Resources per job: configs/slurm/<budget>.yaml, then the experiment's slurm block, then the
+    flags; the parts of a composed experiment must agree on them (one executor serves them all)."""
+    settings = {part.name: _slurm_settings(part, args) for part in experiment.parts}
+    first = next(iter(settings.values()))
+    if any(value != first for value in settings.values()):
+        listed = "; ".join(f"{name}: {value}" for name, value in settings.items())
+        raise ExperimentError(f"the experiments of '{experiment.name}' ask for different Slurm resources ({listed}); "
+                              "run them one by one, or give the resources as flags (--timeout-min ...)")
+    return first
+
+
+def _slurm_settings(experiment: Experiment, args: argparse.Namespace) -> SlurmSettings:
     import yaml
 
     values: dict[str, Any] = {}
@@ -113,15 +127,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     rows = runner.plan(experiment, store)
     print(f"experiment {experiment.name}: {len(experiment.runs)} runs, {len(rows)} stages")
     print(runner.format_plan(rows))
+    print(runner.format_outputs(experiment, rows))
     if args.dry_run:
         return 0
     executor = make_executor(args, experiment, store)
     result = runner.run(experiment, store, executor, keep_going=args.keep_going, device=args.device)
-    render(experiment, store)
+    for part in experiment.parts:
+        render(part, store)
     for key, error in result["failed"].items():
         print(f"failed: {key}: {error}", file=sys.stderr)
-    print(f"{result['done']}/{result['total']} stages done; tables and figures in "
-          f"{store.figure_dir(experiment.output_name)}")
+    folders = ", ".join(str(store.figure_dir(part.output_name)) for part in experiment.parts)
+    print(f"{result['done']}/{result['total']} stages done; tables and figures in {folders}")
     return 1 if result["failed"] else 0
 
 
@@ -173,13 +189,15 @@ def render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str],
 def cmd_figures(args: argparse.Namespace) -> int:
     store = _store(args)
     names = args.experiments or available()
-    experiments = [load(name, args.overrides if args.experiments else []) for name in names]
-    for experiment in experiments:
+    parts: dict[str, Experiment] = {}  # every plain experiment once, however many composed ones include it
+    for name in names:
+        experiment = load(name, args.overrides if args.experiments else [])
         check_outputs(experiment)
+        parts.update({part.output_name: part for part in experiment.parts if part.output_name not in parts})
     check_writable(store.root, store.figures)
-    for name, experiment in zip(names, experiments):
+    for experiment in parts.values():
         written, missing, current = render(experiment, store)
-        print(f"{name}: {'up to date' if current else 'wrote'} {len(written)} files under "
+        print(f"{experiment.output_name}: {'up to date' if current else 'wrote'} {len(written)} files under "
               f"{store.figure_dir(experiment.output_name)}")
         for line in missing:
             print(f"  missing {line}")

@@ -15,6 +15,16 @@ An experiment file declares (every key below; configs/README.md maps the config 
     references: [random, servo]         # scripted policies evaluated on the same envs, for scale
     evaluation_seed: 0                  # episode k of every evaluation starts from the same state
     slurm: {timeout_min: 60, cpus_per_task: 2, mem_gb: 8, gpus_per_node: 0}
+    budgets: {smoke: {seeds: [0], overrides: ["model.width=0.25"]}}   # what choosing a budget also changes
+
+A paper-level experiment is composed of others and holds nothing else:
+
+    description: every DMC output of the paper
+    include: [dmc_transfer, dmc_all_domains, ...]   # experiments (plain or composed) it runs and renders
+
+Each output stays defined in the one experiment that lists it; the composed experiment runs the
+union of its members' stages (a run two members share trains once) and renders every member into
+its own folder. Command-line overrides apply to every member.
 
 A cell key is a config group (``method``, ``env``, ``model``) or a dotted config key. TIA cells
 without explicit lambdas get those of the paper's Table 2 (``configs/lambdas.yaml``). Each cell
@@ -42,7 +52,11 @@ from pipeline.slurm import SLURM_KEYS
 
 GROUPS = ("method", "env", "model")
 EXPERIMENT_KEYS = ("description", "outputs", "budget", "seeds", "overrides", "grid", "cells", "conditions", "exclude",
-                   "evaluations", "references", "evaluation_seed", "slurm")
+                   "evaluations", "references", "evaluation_seed", "slurm", "budgets", "include")
+#: What an entry of ``budgets`` may change when its budget is chosen.
+BUDGET_KEYS = ("seeds", "overrides")
+#: The keys of a composed experiment (one with ``include``).
+COMPOSED_KEYS = ("description", "include")
 #: Keys of an experiment that a command-line ``key=value`` may change (the rest go to every run).
 EXPERIMENT_OVERRIDES = ("budget", "seeds", "evaluation_seed")
 LABEL_KEYS = {"method": ("method", "name"), "env": ("env", "name"), "task": ("env", "task"),
@@ -98,6 +112,12 @@ class Experiment:
     slurm: dict[str, Any]
     overrides: list[str] = dataclasses.field(default_factory=list)  # the experiment's own, for captions
     cli: list[str] = dataclasses.field(default_factory=list)  # the command line's overrides
+    members: list[Experiment] = dataclasses.field(default_factory=list)  # a composed one's plain experiments
+
+    @property
+    def parts(self) -> list[Experiment]:
+        """The plain experiments it consists of: its members when composed, else itself."""
+        return self.members or [self]
 
     @property
     def output_name(self) -> str:
@@ -136,6 +156,14 @@ def read_spec(name: str) -> dict[str, Any]:
     unknown = sorted(set(spec) - set(EXPERIMENT_KEYS))
     if unknown:
         raise ExperimentError(f"{path}: unknown key '{unknown[0]}'; valid keys: {', '.join(EXPERIMENT_KEYS)}")
+    if "include" in spec:
+        extra = sorted(set(spec) - set(COMPOSED_KEYS))
+        if extra:
+            raise ExperimentError(f"{path}: a composed experiment (with 'include') holds only "
+                                  f"{', '.join(COMPOSED_KEYS)}; '{extra[0]}' belongs in the experiments it includes")
+        included = spec["include"]
+        if not isinstance(included, list) or not included or not all(isinstance(n, str) for n in included):
+            raise ExperimentError(f"{path}: 'include' must be a non-empty list of experiment names, got {included!r}")
     return spec
 
 
@@ -198,9 +226,54 @@ def labels(config: Config) -> dict[str, Any]:
 def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
     """Expand an experiment with command-line overrides; every run config is validated here."""
     spec = read_spec(name)
-    experiment_overrides, run_overrides = split_overrides(list(cli))
+    if "include" in spec:
+        return _compose(name, spec, list(cli), (name,))
+    return _expand(name, spec, list(cli))
+
+
+def _compose(name: str, spec: dict[str, Any], cli: list[str], chain: tuple[str, ...]) -> Experiment:
+    """A composed experiment: its members flattened in order (each once), their runs without repeats."""
+    members: list[Experiment] = []
+    for member in spec["include"]:
+        if member in chain:
+            raise ExperimentError(f"experiment '{chain[0]}' includes itself: {' -> '.join([*chain, member])}")
+        try:
+            member_spec = read_spec(member)
+            found = (_compose(member, member_spec, cli, (*chain, member)).members if "include" in member_spec
+                     else [_expand(member, member_spec, cli)])
+        except ExperimentError as error:
+            raise ExperimentError(f"experiment '{name}' includes '{member}': {error}") from None
+        members += [m for m in found if m.output_name not in {known.output_name for known in members}]
+    runs = list({run.key: run for member in members for run in member.runs}.values())
+    outputs = list(dict.fromkeys(output for member in members for output in member.outputs))
+    budgets = list(dict.fromkeys(member.budget for member in members))
+    seeds = sorted({seed for member in members for seed in member.seeds})
+    return Experiment(name, spec.get("description", ""), outputs, ", ".join(budgets), seeds, runs, [], [], 0, {},
+                      cli=cli, members=members)
+
+
+def _with_budget(spec: dict[str, Any], budget: str, cli: dict[str, Any]) -> dict[str, Any]:
+    """The spec with its ``budgets`` entry for ``budget`` applied: its seeds (unless the command line
+    gives some) and its overrides after the experiment's own."""
+    entries = spec.get("budgets") or {}
+    presets = sorted(p.stem for p in (config_dir() / "budget").glob("*.yaml"))
+    if not isinstance(entries, dict) or any(name not in presets for name in entries):
+        bad = next(iter(entries)) if isinstance(entries, dict) else entries
+        raise ExperimentError(f"'budgets' maps budget presets to what they change; unknown budget {bad!r}; "
+                              f"valid choices: {', '.join(presets)}")
+    entry = entries.get(budget) or {}
+    unknown = sorted(set(entry) - set(BUDGET_KEYS))
+    if unknown:
+        raise ExperimentError(f"budgets.{budget}: unknown key '{unknown[0]}'; valid keys: {', '.join(BUDGET_KEYS)}")
+    seeds = cli.get("seeds", entry.get("seeds", spec.get("seeds", [0])))
+    return {**spec, "seeds": seeds, "overrides": [*spec.get("overrides", []), *entry.get("overrides", [])]}
+
+
+def _expand(name: str, spec: dict[str, Any], cli: list[str]) -> Experiment:
+    experiment_overrides, run_overrides = split_overrides(cli)
     spec.update(experiment_overrides)
     budget = spec.get("budget", "paper")
+    spec = _with_budget(spec, budget, experiment_overrides)
     seeds = spec.get("seeds", [0])
     if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) for s in seeds):
         raise ExperimentError(f"'seeds' must be a non-empty list of integers, got {seeds!r}")
@@ -241,5 +314,4 @@ def load(name: str, cli: list[str] | tuple[str, ...] = ()) -> Experiment:
         raise ExperimentError("the servo reference policy needs ManyWorld's true state; it has none on DMC")
     outputs = list(spec.get("outputs") or [])
     return Experiment(name, spec.get("description", ""), outputs, budget, seeds, runs, evaluations, references,
-                      int(spec.get("evaluation_seed", 0)), slurm, [*spec.get("overrides", []), *run_overrides],
-                      list(cli))
+                      int(spec.get("evaluation_seed", 0)), slurm, [*spec.get("overrides", []), *run_overrides], cli)

@@ -37,9 +37,15 @@ def read_manifest(store: Store, experiment: Experiment) -> dict[str, Any]:
 
 
 def plan(experiment: Experiment, store: Store) -> list[tuple[Node, str, str]]:
-    """Every node with its state and, for those that would run, why."""
-    manifest = read_manifest(store, experiment)
-    return [(node, *dag.state(node, store, manifest)) for node in dag.build(experiment)]
+    """Every node with its state and, for those that would run, why; a node that several parts of a
+    composed experiment share is listed once, with the reason of the first part that has it."""
+    rows: dict[str, tuple[Node, str, str]] = {}
+    for part in experiment.parts:
+        manifest = read_manifest(store, part)
+        for node in dag.build(part):
+            if node.key not in rows:
+                rows[node.key] = (node, *dag.state(node, store, manifest))
+    return list(rows.values())
 
 
 def format_plan(rows: list[tuple[Node, str, str]]) -> str:
@@ -51,6 +57,21 @@ def format_plan(rows: list[tuple[Node, str, str]]) -> str:
     for _, state, _ in rows:
         counts[state] = counts.get(state, 0) + 1
     lines.append("  " + ", ".join(f"{n} {s}" for s, n in sorted(counts.items())))
+    return "\n".join(lines)
+
+
+def format_outputs(experiment: Experiment, rows: list[tuple[Node, str, str]]) -> str:
+    """Per output: the experiment that defines it, its training runs and their env steps, in all and
+    still to run (a run several outputs share counts for each of them)."""
+    to_run = {node.key for node, state, _ in rows if state != "done"}
+    lines = [f"  {'output':<18} {'experiment':<32} {'runs':>5} {'to run':>7} {'env steps':>14} {'to run':>14}"]
+    for part in experiment.parts:
+        pending = [run for run in part.runs if run.key in to_run]
+        steps = sum(run.config.budget.steps for run in part.runs)
+        steps_left = sum(run.config.budget.steps for run in pending)
+        for output in part.outputs:
+            lines.append(f"  {output:<18} {part.output_name:<32} {len(part.runs):>5} {len(pending):>7} "
+                         f"{steps:>14,} {steps_left:>14,}")
     return "\n".join(lines)
 
 
@@ -122,7 +143,7 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
         for lock in locks.values():
             lock.release()
         progress.close()
-    _write_manifest(experiment, store, rows, done)
+    _write_manifest(experiment, store, done)
     return {"failed": failed, "done": len(done), "total": len(nodes)}
 
 
@@ -140,9 +161,10 @@ def _finish(outcome: Outcome, store: Store, running: dict[str, Node], locks: dic
             store.write_status(outcome.key, state="failed", error=outcome.message)
 
 
-def _write_manifest(experiment: Experiment, store: Store, rows, done: set[str]) -> None:
-    """The last finished node of each slot of the experiment, so that the next --dry-run can say
-    what changed since (a slot whose new node is not done keeps its previous entry)."""
-    nodes = read_manifest(store, experiment).get("nodes", {})
-    nodes.update({node.slot: dag.manifest_entry(node) for node, _, _ in rows if node.key in done})
-    atomic_write_json(manifest_path(store, experiment), {"experiment": experiment.output_name, "nodes": nodes})
+def _write_manifest(experiment: Experiment, store: Store, done: set[str]) -> None:
+    """The last finished node of each slot of each part of the experiment, so that the next --dry-run
+    can say what changed since (a slot whose new node is not done keeps its previous entry)."""
+    for part in experiment.parts:
+        nodes = read_manifest(store, part).get("nodes", {})
+        nodes.update({node.slot: dag.manifest_entry(node) for node in dag.build(part) if node.key in done})
+        atomic_write_json(manifest_path(store, part), {"experiment": part.output_name, "nodes": nodes})

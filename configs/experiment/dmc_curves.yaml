@@ -5,6 +5,8 @@ description: >-
 outputs: [fig6, fig8, fig5, text_ttest]
 budget: paper
 seeds: [0, 1, 2, 3, 4]
+budgets:
+  smoke: {seeds: [0]}  # the structure in minutes: one seed per cell
 grid:
   env: [dmc]
   env.task: [cheetah_run, walker_run, hopper_stand]

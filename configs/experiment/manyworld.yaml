@@ -1,10 +1,12 @@
 description: >-
-  The paper's Table 4 with Fig. 6 (ManyWorld panels), Fig. 8 and Fig. 5 at the paper's model size
+  The paper's Table 4 with Fig. 8 and Fig. 5 at the paper's model size
   and schedule (the paper does not state its ManyWorld budget; this is the DMC schedule, 1M env
   steps). mini_manyworld is its CPU miniature.
-outputs: [table4, fig6, fig8, fig5, text_ttest]
+outputs: [table4, fig8, fig5, text_ttest]
 budget: paper
 seeds: [0, 1, 2, 3, 4]
+budgets:
+  smoke: {seeds: [0]}  # the structure in minutes: one seed per cell
 cells:
   - {method: dreamer, env.distractors: 0}
   - {method: dreamer, env.distractors: 1}

@@ -4,6 +4,8 @@ description: >-
 outputs: [fig1, fig9c]
 budget: paper
 seeds: [0, 1, 2, 3, 4]
+budgets:
+  smoke: {seeds: [0]}  # the structure in minutes: one seed per cell
 grid:
   env: [dmc]
   env.task: [cheetah_run]

@@ -6,6 +6,8 @@ description: >-
 outputs: [fig9a, fig9b]
 budget: paper
 seeds: [0, 1, 2, 3, 4]
+budgets:
+  smoke: {seeds: [0]}  # the structure in minutes: one seed per cell
 overrides:
   - env.video_source=embedded:train_crops
 grid:

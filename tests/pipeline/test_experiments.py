@@ -61,3 +61,72 @@ def test_bad_experiments_fail_before_any_work_with_the_valid_choices(configs, sp
 def test_unknown_experiment_lists_the_valid_ones(configs):
     with pytest.raises(ExperimentError, match="unknown experiment 'nope'; valid choices: .*smoke_manyworld"):
         experiments.load("nope")
+
+
+def test_a_composed_experiment_runs_its_members_union_once_and_passes_overrides_on(configs):
+    dreamer, tia = TINY_EXPERIMENT["cells"]
+    configs("first", TINY_EXPERIMENT)
+    configs("second", {**TINY_EXPERIMENT, "outputs": ["fig6"], "cells": [tia, {**tia, "env.distractors": 2}]})
+    configs("both", {"description": "both", "include": ["first", "second"]})
+    configs("all", {"include": ["both", "first"]})
+    both = experiments.load("both")
+    assert [part.name for part in both.parts] == ["first", "second"]
+    assert both.outputs == ["table4", "fig6", "fig8", "fig5"]
+    # The TIA run both members list trains once.
+    assert len(both.runs) == 3 and {r.key for r in both.runs} == {r.key for p in both.parts for r in p.runs}
+    # Nested composition flattens, each member once.
+    assert [part.name for part in experiments.load("all").parts] == ["first", "second"]
+    variant = experiments.load("both", ["seeds=[4]", "budget.steps=750"])
+    assert [part.output_name for part in variant.parts] == ["first+seeds-4+budget.steps-750",
+                                                           "second+seeds-4+budget.steps-750"]
+    assert {(r.seed, r.config.budget.steps) for r in variant.runs} == {(4, 750)}
+    assert experiments.load("first").parts == [experiments.load("first")]
+
+
+@pytest.mark.parametrize("spec, message", [
+    ({"include": ["loop"]}, "experiment 'loop' includes itself: loop -> loop"),
+    ({"include": ["nope"]}, "experiment 'loop' includes 'nope': unknown experiment 'nope'; valid choices:"),
+    ({"include": []}, "'include' must be a non-empty list of experiment names"),
+    ({"include": ["smoke_manyworld"], "seeds": [0]},
+     "a composed experiment (with 'include') holds only description, include; 'seeds' belongs in the experiments"),
+])
+def test_bad_compositions_fail_before_any_work(configs, spec, message):
+    configs("loop", spec)
+    with pytest.raises(ExperimentError) as error:
+        experiments.load("loop")
+    assert message in str(error.value)
+
+
+def test_a_budget_entry_sets_seeds_and_overrides_unless_the_command_line_does(configs):
+    configs("scaled", {**TINY_EXPERIMENT, "budget": "paper", "seeds": [0, 1, 2],
+                       "budgets": {"smoke": {"seeds": [7], "overrides": ["agent.horizon=5"]}}})
+    assert [r.seed for r in experiments.load("scaled").runs[:3]] == [0, 1, 2]
+    smoke = experiments.load("scaled", ["budget=smoke"])
+    assert {r.seed for r in smoke.runs} == {7} and {r.config.agent.horizon for r in smoke.runs} == {5}
+    assert "agent.horizon=5" in smoke.overrides  # named in the captions
+    assert {r.seed for r in experiments.load("scaled", ["budget=smoke", "seeds=[3]"]).runs} == {3}
+
+
+@pytest.mark.parametrize("budgets, message", [
+    ({"gpu": {"seeds": [0]}}, "unknown budget 'gpu'; valid choices: cpu, mini, paper, smoke"),
+    ({"smoke": {"steps": 10}}, "budgets.smoke: unknown key 'steps'; valid keys: seeds, overrides"),
+])
+def test_bad_budget_entries_name_the_valid_choices(configs, budgets, message):
+    configs("scaled", {**TINY_EXPERIMENT, "budgets": budgets})
+    with pytest.raises(ExperimentError) as error:
+        experiments.load("scaled")
+    assert message in str(error.value)
+
+
+@pytest.mark.parametrize("name, outputs", [
+    ("paper_dmc", {"table3", "fig1", "fig5", "fig6", "fig8", "fig9a", "fig9b", "fig9c", "fig10", "fig11", "fig12",
+                   "text_ttest"}),
+    ("paper_manyworld", {"table4", "fig6", "fig8", "fig5"}),
+])
+def test_the_paper_level_experiments_name_every_output_of_their_benchmark(name, outputs):
+    experiment = experiments.load(name)
+    assert outputs <= set(experiment.outputs)
+    assert {part.name for part in experiments.load("paper").parts} >= {part.name for part in experiment.parts}
+    # Dreamer-Inverse is in the ManyWorld and DMC panels of Fig. 6, as in the paper.
+    fig6 = [part for part in experiment.parts if "fig6" in part.outputs]
+    assert {"dreamer", "tia", "inverse"} <= {r.labels["method"] for part in fig6 for r in part.runs}

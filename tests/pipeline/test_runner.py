@@ -166,6 +166,30 @@ def test_run_then_rerun_does_nothing_twice_and_explains_changes(configs, store, 
     assert rows["eval|transfer|env.distractors=0,method=dreamer|seed=0"] == ("done", "")
 
 
+def test_a_composed_experiment_trains_a_shared_run_once_and_renders_every_member(configs, store, capsys):
+    dreamer, tia = TINY_EXPERIMENT["cells"]
+    base = {**TINY_EXPERIMENT, "references": [], "evaluations": TINY_EXPERIMENT["evaluations"][:1]}
+    configs("first", {**base, "outputs": ["table4"]})
+    configs("second", {**base, "outputs": ["fig6"], "cells": [tia]})
+    configs("both", {"include": ["first", "second"]})
+    folders = ["--results", str(store.root), "--figures", str(store.figures)]
+    assert main(["run", "both", "--dry-run", *folders]) == 0
+    out = capsys.readouterr().out
+    assert "experiment both: 2 runs, 4 stages" in out
+    # Per output: the experiment that defines it, its runs and env steps, in all and still to run.
+    assert " table4             first                                2       2          1,000          1,000" in out
+    assert " fig6               second                               1       1            500            500" in out
+    assert main(["run", "both", "--executor", "debug", *folders]) == 0
+    capsys.readouterr()
+    assert (store.figure_dir("first") / "table4.md").is_file() and (store.figure_dir("second") / "fig6.png").is_file()
+    for name in ("first", "second"):  # each member remembers its own slots, as if run alone
+        assert main(["status", name, *folders]) == 0
+        assert "to run" not in capsys.readouterr().out
+        assert json.loads((store.experiment_dir(name) / "manifest.json").read_text())["experiment"] == name
+    shared = experiments.load("second").runs[0].key
+    assert sessions(store, shared) == 1
+
+
 def test_learner_change_is_named(configs, store, monkeypatch):
     configs("tiny", {**TINY_EXPERIMENT, "cells": TINY_EXPERIMENT["cells"][:1], "references": []})
     runner.run(experiments.load("tiny"), store, DebugExecutor())
