@@ -15,7 +15,7 @@ An experiment file declares (every key below; configs/README.md maps the config 
     references: [random, servo]         # scripted policies evaluated on the same envs, for scale
     evaluation_seed: 0                  # episode k of every evaluation starts from the same state
     slurm: {timeout_min: 60, cpus_per_task: 2, mem_gb: 8, gpus_per_node: 0}
-    budgets: {smoke: {seeds: [0], overrides: ["model.width=0.25"]}}   # what choosing a budget also changes
+    budgets: {smoke: {seeds: [0], episodes: 2, overrides: ["model.width=0.25"]}}  # what a budget also changes
 
 A paper-level experiment is composed of others and holds nothing else:
 
@@ -54,7 +54,7 @@ GROUPS = ("method", "env", "model")
 EXPERIMENT_KEYS = ("description", "outputs", "budget", "seeds", "overrides", "grid", "cells", "conditions", "exclude",
                    "evaluations", "references", "evaluation_seed", "slurm", "budgets", "include")
 #: What an entry of ``budgets`` may change when its budget is chosen.
-BUDGET_KEYS = ("seeds", "overrides")
+BUDGET_KEYS = ("seeds", "episodes", "overrides")
 #: The keys of a composed experiment (one with ``include``).
 COMPOSED_KEYS = ("description", "include")
 #: Keys of an experiment that a command-line ``key=value`` may change (the rest go to every run).
@@ -254,7 +254,7 @@ def _compose(name: str, spec: dict[str, Any], cli: list[str], chain: tuple[str, 
 
 def _with_budget(spec: dict[str, Any], budget: str, cli: dict[str, Any]) -> dict[str, Any]:
     """The spec with its ``budgets`` entry for ``budget`` applied: its seeds (unless the command line
-    gives some) and its overrides after the experiment's own."""
+    gives some), its episodes for every evaluation and its overrides after the experiment's own."""
     entries = spec.get("budgets") or {}
     presets = sorted(p.stem for p in (config_dir() / "budget").glob("*.yaml"))
     if not isinstance(entries, dict) or any(name not in presets for name in entries):
@@ -266,7 +266,12 @@ def _with_budget(spec: dict[str, Any], budget: str, cli: dict[str, Any]) -> dict
     if unknown:
         raise ExperimentError(f"budgets.{budget}: unknown key '{unknown[0]}'; valid keys: {', '.join(BUDGET_KEYS)}")
     seeds = cli.get("seeds", entry.get("seeds", spec.get("seeds", [0])))
-    return {**spec, "seeds": seeds, "overrides": [*spec.get("overrides", []), *entry.get("overrides", [])]}
+    evaluations = spec.get("evaluations")
+    if "episodes" in entry:
+        evaluations = [{**e, "episodes": entry["episodes"]} if isinstance(e, dict) else e
+                       for e in evaluations or [{"name": "in_domain"}]]
+    return {**spec, "seeds": seeds, "evaluations": evaluations,
+            "overrides": [*spec.get("overrides", []), *entry.get("overrides", [])]}
 
 
 def _expand(name: str, spec: dict[str, Any], cli: list[str]) -> Experiment:

@@ -8,7 +8,7 @@ outputs: [table3, text_ttest]
 budget: paper
 seeds: [0, 1, 2, 3, 4]
 budgets:
-  smoke: {seeds: [0]}  # the structure in minutes: one seed per cell
+  smoke: {seeds: [0], episodes: 2}  # the structure in minutes: one seed per cell, 2 episodes per evaluation
 grid:
   env: [dmc]
   env.task: [hopper_stand, walker_run, cheetah_run]

@@ -6,7 +6,7 @@ outputs: [table4, fig8, fig5, text_ttest]
 budget: paper
 seeds: [0, 1, 2, 3, 4]
 budgets:
-  smoke: {seeds: [0]}  # the structure in minutes: one seed per cell
+  smoke: {seeds: [0], episodes: 2}  # the structure in minutes: one seed per cell, 2 episodes per evaluation
 cells:
   - {method: dreamer, env.distractors: 0}
   - {method: dreamer, env.distractors: 1}

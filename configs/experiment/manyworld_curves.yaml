@@ -6,7 +6,7 @@ outputs: [fig6]
 budget: paper
 seeds: [0, 1, 2, 3, 4]
 budgets:
-  smoke: {seeds: [0]}  # the structure in minutes: one seed per cell
+  smoke: {seeds: [0], episodes: 2}  # the structure in minutes: one seed per cell, 2 episodes per evaluation
 grid:
   method: [tia, dreamer, inverse]
   env.distractors: [1, 2]

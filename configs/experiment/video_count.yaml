@@ -7,7 +7,7 @@ outputs: [fig9a, fig9b]
 budget: paper
 seeds: [0, 1, 2, 3, 4]
 budgets:
-  smoke: {seeds: [0]}  # the structure in minutes: one seed per cell
+  smoke: {seeds: [0], episodes: 2}  # the structure in minutes: one seed per cell, 2 episodes per evaluation
 overrides:
   - env.video_source=embedded:train_crops
 grid:

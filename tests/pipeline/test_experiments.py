@@ -99,17 +99,19 @@ def test_bad_compositions_fail_before_any_work(configs, spec, message):
 
 def test_a_budget_entry_sets_seeds_and_overrides_unless_the_command_line_does(configs):
     configs("scaled", {**TINY_EXPERIMENT, "budget": "paper", "seeds": [0, 1, 2],
-                       "budgets": {"smoke": {"seeds": [7], "overrides": ["agent.horizon=5"]}}})
-    assert [r.seed for r in experiments.load("scaled").runs[:3]] == [0, 1, 2]
+                       "budgets": {"smoke": {"seeds": [7], "episodes": 3, "overrides": ["agent.horizon=5"]}}})
+    paper = experiments.load("scaled")
+    assert [r.seed for r in paper.runs[:3]] == [0, 1, 2] and [e.episodes for e in paper.evaluations] == [1, 1]
     smoke = experiments.load("scaled", ["budget=smoke"])
     assert {r.seed for r in smoke.runs} == {7} and {r.config.agent.horizon for r in smoke.runs} == {5}
+    assert [(e.name, e.episodes) for e in smoke.evaluations] == [("in_domain", 3), ("transfer", 3)]
     assert "agent.horizon=5" in smoke.overrides  # named in the captions
     assert {r.seed for r in experiments.load("scaled", ["budget=smoke", "seeds=[3]"]).runs} == {3}
 
 
 @pytest.mark.parametrize("budgets, message", [
     ({"gpu": {"seeds": [0]}}, "unknown budget 'gpu'; valid choices: cpu, mini, paper, smoke"),
-    ({"smoke": {"steps": 10}}, "budgets.smoke: unknown key 'steps'; valid keys: seeds, overrides"),
+    ({"smoke": {"steps": 10}}, "budgets.smoke: unknown key 'steps'; valid keys: seeds, episodes, overrides"),
 ])
 def test_bad_budget_entries_name_the_valid_choices(configs, budgets, message):
     configs("scaled", {**TINY_EXPERIMENT, "budgets": budgets})

@@ -83,3 +83,41 @@ def test_tables_and_figures_name_methods_and_policies_as_their_registries_do(mon
     assert method_colour("tia") == METHODS["tia"].colour and method_colour("random") is None
     monkeypatch.setitem(METHODS, "planet", MethodEntry(object, "x:y", "PlaNet", "tab:purple"))
     assert (policy_label("planet"), method_colour("planet")) == ("PlaNet", "tab:purple")
+
+
+def media_run(store, key: str, method: str, cell: str, **labels):
+    """A finished run of ``method`` with one media dump, as tia.media writes it."""
+    import numpy as np
+
+    from pipeline.experiments import Run
+    from pipeline.renderers.media import PANELS
+
+    media = store.run_dir(key) / "media"
+    media.mkdir(parents=True)
+    frames = np.zeros((1, 4, 8, 8, 3), np.uint8)  # (B, T, H, W, 3)
+    np.savez(media / "recon_00001000.npz", **{panel: frames for panel, _ in PANELS[method]})
+    return Run(cell, 0, None, key, {"method": method, "seed": 0, "distractors": None, **labels})
+
+
+def test_reconstruction_rows_are_named_by_their_model_and_fig12_shows_every_tia_cell(store):
+    runs = [media_run(store, "d", "dreamer", "dreamer"),
+            media_run(store, "ok", "tia", "tia", lambda_radv=20000.0, lambda_os=0.25),
+            media_run(store, "os", "tia", "tia,lambda_os=2.5", lambda_radv=20000.0, lambda_os=2.5),
+            media_run(store, "radv", "tia", "tia,lambda_radv=200", lambda_radv=200.0, lambda_os=0.25)]
+    experiment = Experiment("c", "", ["fig5", "fig12"], "paper", [0], runs, [], [], 0, {})
+    context = Context(experiment, pd.DataFrame(columns=COLUMNS), store, {"runs": {run.key: {} for run in runs}})
+    for paper_id in ("fig5", "fig12"):
+        assert RENDERERS[paper_id].has_data(context)
+        RENDERERS[paper_id].render(context)
+    fig5 = json.loads((store.figure_dir("c") / "fig5.json").read_text())
+    assert len(fig5) == 2 + 6  # every row its own name: two "observation" rows would collide here
+    assert {"Dreamer: observation", "Dreamer: reconstruction", "TIA: observation", "TIA: mask"} <= set(fig5)
+    assert {row["run"] for row in fig5.values()} == {"d", "ok"}  # one run per method
+    fig12 = json.loads((store.figure_dir("c") / "fig12.json").read_text())
+    assert len(fig12) == 3 * 6  # every TIA cell, each with its six panels, no two rows alike
+    assert {name for name in fig12 if name.endswith(": task model")} == {
+        "TIA λ_Radv=20000, λ_Os=0.25: task model", "TIA λ_Radv=20000, λ_Os=2.5: task model",
+        "TIA λ_Radv=200, λ_Os=0.25: task model"}
+    dreamer_only = Context(Experiment("c", "", ["fig12"], "paper", [0], runs[:1], [], [], 0, {}),
+                           context.frame, store, context.sources)
+    assert not RENDERERS["fig12"].has_data(dreamer_only)
