@@ -8,20 +8,22 @@ each run's metrics.jsonl and final returns from the evaluation stages, both labe
 servo) appear with their policy as the method and the labels of the env they were evaluated on.
 ``summary.csv`` condenses the final returns per cell (mean +/- std, interquartile mean with a
 bootstrap interval); ``sources.json`` maps every run and evaluation key to its files, config hash
-and code version. Only finished stages contribute (in the store, or already in the aggregates);
-what is missing is visible as fewer seeds in a cell.
+and code version; ``runs/<key>/media/`` keeps the last reconstructions of each cell's first seed,
+for the reconstruction figures. Only finished stages contribute (in the store, or already in the
+aggregates); what is missing is visible as fewer seeds in a cell.
 """
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from tia.returns import mean_std
-from tia.rundir import (DONE, PROVENANCE, RunDirError, atomic_write_json, atomic_write_text, is_done, read_json,
-                        read_metrics)
+from tia.rundir import (DONE, MEDIA, PROVENANCE, RunDirError, atomic_write_bytes, atomic_write_json, atomic_write_text,
+                        is_done, latest_media, read_json, read_metrics)
 
 from pipeline import dag
 from pipeline.experiments import Experiment
@@ -127,10 +129,40 @@ def write(experiment: Experiment, store: Store) -> Path | None:
     if frame.empty and not out.exists():
         return None  # nothing finished anywhere yet: no empty aggregates in results/
     out.mkdir(parents=True, exist_ok=True)
+    _keep_media(experiment, store)
     atomic_write_text(out / "long.csv", frame.to_csv(index=False))
     atomic_write_text(out / "summary.csv", summary(frame, len(experiment.seeds)).to_csv(index=False))
     atomic_write_json(out / "sources.json", sources)
     return out / "long.csv"
+
+
+def media(experiment: Experiment, store: Store, key: str) -> Path | None:
+    """The aggregates' copy of a run's last reconstructions (kept for one run per cell)."""
+    return latest_media(store.run_copies(experiment.output_name) / key)
+
+
+def _keep_media(experiment: Experiment, store: Store) -> None:
+    """Copy the last reconstructions of each cell's first finished seed that has them, so that the
+    reconstruction figures outlive the raw runs as the numbers do; drop copies no cell still chooses."""
+    copies = store.run_copies(experiment.output_name)
+    chosen: set[str] = set()
+    cells: dict[str, list[Any]] = {}
+    for run in sorted(experiment.runs, key=lambda r: r.seed):
+        cells.setdefault(run.cell, []).append(run)
+    for runs in cells.values():
+        for run in runs:
+            source = latest_media(store.run_dir(run.key)) if is_done(store.run_dir(run.key)) else None
+            if source is not None:
+                target = copies / run.key / MEDIA / source.name
+                if not target.is_file() or target.read_bytes() != source.read_bytes():
+                    shutil.rmtree(copies / run.key, ignore_errors=True)
+                    atomic_write_bytes(target, source.read_bytes())
+            if source is not None or media(experiment, store, run.key) is not None:
+                chosen.add(run.key)
+                break
+    for folder in sorted(copies.glob("*")) if copies.is_dir() else []:
+        if folder.name not in chosen:
+            shutil.rmtree(folder)
 
 
 def read_empty() -> pd.DataFrame:

@@ -22,7 +22,7 @@ from typing import Any
 from tia.config import SWEEP_HINT, ConfigError, config_dir
 from tia.rundir import RunDirError, atomic_write_bytes, os_error_message
 
-from pipeline import runner, stamps
+from pipeline import report, runner, stamps
 from pipeline.executors import DebugExecutor, Executor, LocalExecutor
 from pipeline.experiments import Experiment, ExperimentError, available, load
 from pipeline.slurm import SLURM_FLAGS, SLURM_KEYS, SlurmExecutor, SlurmSettings
@@ -187,6 +187,7 @@ def render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str],
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
+    """Render the experiments named (default: all); with none named, also Table 2 and the report."""
     store = _store(args)
     names = args.experiments or available()
     parts: dict[str, Experiment] = {}  # every plain experiment once, however many composed ones include it
@@ -195,14 +196,19 @@ def cmd_figures(args: argparse.Namespace) -> int:
         check_outputs(experiment)
         parts.update({part.output_name: part for part in experiment.parts if part.output_name not in parts})
     check_writable(store.root, store.figures)
+    rendered = []
     for experiment in parts.values():
         written, missing, current = render(experiment, store)
+        rendered.append(report.Rendered(experiment, written))
         print(f"{experiment.output_name}: {'up to date' if current else 'wrote'} {len(written)} files under "
               f"{store.figure_dir(experiment.output_name)}")
         for line in missing:
             print(f"  missing {line}")
+    if args.experiments:
+        return 0
     configs = Experiment("configs", "", [], "", [], [], [], [], 0, {})  # Table 2: drawn from configs/ alone
-    if stamps.up_to_date(configs, store) is None:
+    stamp = stamps.up_to_date(configs, store)
+    if stamp is None:
         from pipeline import aggregate
         from pipeline.renderers import RENDERERS, Context
 
@@ -210,7 +216,11 @@ def cmd_figures(args: argparse.Namespace) -> int:
         for renderer in [r for r in RENDERERS.values() if r.from_configs]:
             written += renderer.render(Context(configs, aggregate.read_empty(), store, {}))
         stamps.record(configs, store, written, [])
+    else:
+        written = [Path(p) for p in stamp["outputs"]]
+    rendered.append(report.Rendered(configs, written))
     print(f"configs: Table 2 under {store.figure_dir('configs')}")
+    print(f"report: {report.write(rendered, store)}")
     return 0
 
 

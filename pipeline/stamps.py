@@ -64,6 +64,8 @@ def inputs_digest(experiment: Experiment, store: Store) -> str:
         for path in paths:
             digest.update(_stat(path).encode())
     out = store.experiment_dir(experiment.output_name)
+    for path in sorted(store.run_copies(experiment.output_name).glob(f"*/{MEDIA}/*")):
+        digest.update(_stat(path).encode())
     for path in [*(out / name for name in AGGREGATES), PAPER_REFERENCE, config_dir() / "lambdas.yaml", *CODE]:
         digest.update(f"{path.name}:{_file_sha(path)}".encode())
     return digest.hexdigest()

@@ -7,7 +7,8 @@
       status/<key>.json        the pipeline's record of a stage: state, error, Slurm job id
       logs/<key>.log           output of a local worker
       locks/<key>.lock         flock held while a stage instance runs (names its host and pid)
-      <experiment>/            aggregates: long.csv (tidy), manifest.json (which runs fed them)
+      <experiment>/            aggregates: long.csv (tidy), manifest.json (which runs fed them),
+                               runs/<key>/media/ (the reconstructions the figures show)
     paper_figs/<experiment>/   rendered tables (Markdown, LaTeX) and figures (PNG, PDF)
 
 Runs and evaluations are keyed by content, so experiments that need the same run share it.
@@ -54,6 +55,10 @@ class Store:
 
     def experiment_dir(self, name: str) -> Path:
         return self.root / name
+
+    def run_copies(self, name: str) -> Path:
+        """The aggregates' copies of what the figures read from run directories (their media), per run key."""
+        return self.experiment_dir(name) / "runs"
 
     def figure_dir(self, name: str) -> Path:
         return self.figures / name

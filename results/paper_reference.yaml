@@ -64,3 +64,42 @@ text_pixel_share:
     - {domain: walker, percent: 63}
     - {domain: hopper, percent: 77}
     - {domain: cheetah, percent: 83}
+
+# What each of the paper's figures shows, in one line (the report prints it beside ours; the
+# figures' own data are not published).
+fig1:
+  source: "Fig. 1 (fig:model_capacity): Dreamer on Cheetah Run at 0.5x, 1x, 2x model size"
+  shows: "Without distraction the return barely changes with model size; with natural video it is much lower and grows monotonically with size."
+fig4:
+  source: "Fig. 4 (fig:rendering_robotank): Atari Robotank"
+  shows: "TIA's task model keeps the crosshair and the radar and drops the textures of the raw frame."
+fig5:
+  source: "Fig. 5 (fig:rendering): ManyWorld, Cheetah Run, Hopper Stand"
+  shows: "Dreamer mistakes the ManyWorld distractor for the target and spends its capacity on the video; TIA's task model isolates the target and goal (the agent's body on DMC), its distractor model the rest."
+fig6:
+  source: "Fig. 6 (fig:learning_manydmc): learning curves, mean and std over five seeds"
+  shows: "TIA learns faster and ends higher than Dreamer and Dreamer-Inverse on ManyWorld with 1 and 2 distractors and on Cheetah Run, Walker Run and Hopper Stand with natural video."
+fig7:
+  source: "Fig. 7 (fig:atari): Atari at 100M steps"
+  shows: "TIA improves on DreamerV2 in Demon Attack, Robotank and Yars Revenge."
+fig8:
+  source: "Fig. 8 (fig:reward_dissociation): reward NLL during learning"
+  shows: "The distractor model's reward NLL follows the mean predictor's, while the task model's stays just above the 0.92 lower bound."
+fig9a:
+  source: "Fig. 9a (fig:16_videos): Cheetah Run with 16 videos"
+  shows: "With 16 videos the curves vary much less, and TIA significantly outperforms Dreamer."
+fig9b:
+  source: "Fig. 9b (fig:box_plot): returns at 1M steps over five seeds for 16, 64 and 737 videos"
+  shows: "TIA returns more than Dreamer at every number of videos; the spread grows with the number of videos."
+fig9c:
+  source: "Fig. 9c (fig:motivation_follow_up): model size at 1M steps"
+  shows: "TIA outperforms Dreamer irrespective of the model size."
+fig10:
+  source: "Fig. 10 (fig:dmc_drop): Dreamer with and without video on ten DMC domains"
+  shows: "Adding the video background costs Dreamer return and data efficiency on every domain."
+fig11:
+  source: "Fig. 11 (fig:dmc_all): TIA and Dreamer on ten DMC domains with video"
+  shows: "TIA closes or narrows the gap on Walker Run, Hopper Hop, Reacher Easy, Hopper Stand and Cheetah Run; the walker stand/walk gaps are small to begin with; Cartpole Swingup and Cup Catch stay hard for both."
+fig12:
+  source: "Fig. 12 (fig:failure_rendering): a successful walker agent and the two failure types"
+  shows: "Success: each model reconstructs its part. Type 1: the distractor model takes over the whole reconstruction (random policy). Type 2: the task model tries to capture everything and the policy stays below 400."

@@ -193,6 +193,12 @@ def read_json(path: str | Path, advice: str) -> Any:
         raise RunDirError(f"{path} is damaged ({error}): {advice}") from None
 
 
+def latest_media(run_dir: str | Path) -> Path | None:
+    """The run's last reconstruction dump (``media/recon_<env step>.npz``, :mod:`tia.media`), if any."""
+    files = sorted((Path(run_dir) / MEDIA).glob("recon_*.npz"))
+    return files[-1] if files else None
+
+
 def is_done(run_dir: str | Path) -> bool:
     return (Path(run_dir) / DONE).is_file()
 

@@ -4,6 +4,10 @@ Tables are written as Markdown and LaTeX (booktabs), figures as PNG and PDF, int
 ``paper_figs/<experiment>/<id>.*``, each with a ``<id>.json`` sidecar naming the runs and
 evaluations behind every number. Where the paper gives numbers (``results/paper_reference.yaml``),
 a table shows them beside ours.
+
+Claims (:mod:`pipeline.renderers.claims`) are the paper's statements that our data can test, each
+declared next to the output whose data it reads and computed from that output's aggregates; the
+reproduction report (:mod:`pipeline.report`) shows every output and every claim's verdict.
 """
 
 from __future__ import annotations
@@ -35,8 +39,13 @@ class Context:
         return path
 
     def reference(self, paper_id: str) -> dict[str, Any] | None:
-        """The paper's own numbers for a table (results/paper_reference.yaml of the checkout)."""
-        return yaml.safe_load(PAPER_REFERENCE.read_text()).get(paper_id)
+        return paper_reference(paper_id)
+
+
+def paper_reference(paper_id: str) -> dict[str, Any] | None:
+    """The paper's own numbers (or, for a figure, what it shows) for one output: its entry in
+    results/paper_reference.yaml of the checkout."""
+    return yaml.safe_load(PAPER_REFERENCE.read_text()).get(paper_id)
 
 
 @dataclasses.dataclass
@@ -51,6 +60,9 @@ class Renderer:
 
 
 RENDERERS: dict[str, Renderer] = {}
+#: The paper's outputs in the order the reproduction report shows them: figures, tables, text.
+PAPER_ORDER = ("fig1", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9a", "fig9b", "fig9c", "fig10", "fig11", "fig12",
+               "table2", "table3", "table4", "text_ttest")
 
 
 def register(paper_id: str, title: str, kind: str, needs: str, has_data: Callable[[Context], bool],
@@ -61,5 +73,5 @@ def register(paper_id: str, title: str, kind: str, needs: str, has_data: Callabl
     return wrap
 
 
-# Registration happens on import of the renderer modules.
+# Registration (of renderers and their claims) happens on import of the renderer modules.
 from pipeline.renderers import curves, media, tables  # noqa: E402,F401

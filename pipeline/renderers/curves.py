@@ -4,12 +4,17 @@ number of videos (Fig. 9b)."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from tia.models import HALF_LOG_2PI
 
 from pipeline.renderers import Context, register
+from pipeline.renderers.claims import (ALPHA, FAILS, HOLDS, MIN_RUNS, NO_DATA, Finding, claim, compare, matches,
+                                       paper_cell)
 from pipeline.renderers.common import (first_evaluation_returns, mean_band, method_colour, panel_key, policy_label,
                                        pyplot, save_figure)
 
@@ -193,3 +198,76 @@ def fig9b(ctx: Context) -> list[Path]:
     ax.set_ylabel("final return")
     fig.tight_layout()
     return save_figure(ctx, "fig9b", fig, {"cells": dict(zip(labels, data))})
+
+
+@claim("fig10", "Dreamer returns less when the natural-video background is added (in-domain, per task).")
+def dreamer_loses_return_under_video(ctx: Context) -> list[Finding]:
+    tasks = dict.fromkeys(run.labels["task"] for run in ctx.experiment.runs if run.labels["method"] == "dreamer")
+    return [compare(ctx, str(task), None, {"task": task, "method": "dreamer", "background": "none"},
+                    {"task": task, "method": "dreamer", "background": "video"}, "table3") for task in tasks]
+
+
+@claim("fig11", "On natural-video backgrounds TIA returns more than Dreamer (in-domain, per task).")
+def tia_beats_dreamer_under_video(ctx: Context) -> list[Finding]:
+    findings = []
+    for task in dict.fromkeys(run.labels["task"] for run in ctx.experiment.runs if run.labels["method"] == "tia"):
+        finding = compare(ctx, str(task), None, {"task": task, "method": "tia", "background": "video"},
+                          {"task": task, "method": "dreamer", "background": "video"})
+        test = paper_cell(ctx, "text_ttest", task=task)
+        findings.append(dataclasses.replace(finding, paper=f"t={test['t']}, p={test['p']}" if test else ""))
+    return findings
+
+
+@claim("fig1", "Dreamer's return grows with model size under the natural-video background, and not without it.")
+def return_grows_with_size_only_under_video(ctx: Context) -> list[Finding]:
+    """A least-squares line of final return on log2(width) per background: under video its slope must
+    be positive at ALPHA, without background it must not be."""
+    from scipy import stats as scipy_stats
+
+    findings = []
+    for background, grows in (("video", True), ("none", False)):
+        rows = first_evaluation_returns(ctx)
+        rows = rows[(rows["method"] == "dreamer") & matches(rows["background"], background)]
+        counts = rows.groupby("width").size()
+        scope = f"background {background}: return {'grows' if grows else 'does not grow'} with width"
+        if len(counts) < 3 or counts.min() < MIN_RUNS:
+            findings.append(Finding(scope, f"{len(counts)} widths, {counts.min() if len(counts) else 0} runs at the "
+                                           f"least (needs 3 widths, {MIN_RUNS} runs each)", "", NO_DATA))
+            continue
+        fit = scipy_stats.linregress(np.log2(rows["width"].astype(float)), rows["value"].astype(float))
+        significant = fit.slope > 0 and fit.pvalue < ALPHA
+        ours = (f"{fit.slope:+.1f} return per doubling of width (p={fit.pvalue:.3f}); means "
+                + ", ".join(f"{w:g}x {v:.1f}" for w, v in rows.groupby("width")["value"].mean().items()))
+        findings.append(Finding(scope, ours, "", HOLDS if significant == grows else FAILS))
+    return findings
+
+
+#: How much of the task head's gain over the mean predictor the adversary may recover for the
+#: distractor's features to count as reward-independent (Fig. 8).
+ADVERSARY_SHARE = 0.25
+
+
+@claim("fig8", "The adversary's reward NLL stays at the mean predictor's while the task model's falls below it.")
+def adversary_stays_at_the_mean_predictor(ctx: Context) -> list[Finding]:
+    """Over the last fifth of training: the task head beats the mean predictor, and the adversary
+    recovers at most ADVERSARY_SHARE of that gain."""
+    frame = ctx.frame[(ctx.frame["source"] == "train") & (ctx.frame["method"] == "tia")]
+    metrics = ("reward_loss", "adversary_reward_loss", "mean_predictor_loss")
+    frame = frame[frame["metric"].isin(metrics)]
+    key = panel_key(frame) if not frame.empty else "task"
+    findings = []
+    for panel in dict.fromkeys(frame[key].dropna()):
+        rows = frame[frame[key] == panel]
+        rows = rows[rows["step"] >= 0.8 * rows["step"].max()]
+        scope = _panel_title(key, panel, rows)
+        means = rows.groupby("metric")["value"].mean()
+        if rows["run"].nunique() < MIN_RUNS or len(means) < len(metrics):
+            findings.append(Finding(scope, f"{rows['run'].nunique()} runs (needs {MIN_RUNS})", "", NO_DATA))
+            continue
+        task, adversary, mean = (means[m] for m in metrics)
+        task_gain, adversary_gain = mean - task, mean - adversary
+        ours = (f"last fifth of training: task head {task:.3f}, adversary {adversary:.3f}, mean predictor "
+                f"{mean:.3f} (n={rows['run'].nunique()})")
+        holds = task_gain > 0 and adversary_gain <= ADVERSARY_SHARE * task_gain
+        findings.append(Finding(scope, ours, "", HOLDS if holds else FAILS))
+    return findings

@@ -7,8 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from tia.rundir import MEDIA
-
+from pipeline.aggregate import media
 from pipeline.experiments import Run
 from pipeline.renderers import Context, register
 from pipeline.renderers.common import policy_label, pyplot, save_figure
@@ -17,11 +16,6 @@ PANELS = {"dreamer": [("observation", "observation"), ("reconstruction", "recons
           "tia": [("observation", "observation"), ("joint", "joint"), ("task", "task model"),
                   ("distractor", "distractor model"), ("mask", "mask"), ("distractor_only", "distractor-only")]}
 FRAMES = 6
-
-
-def latest_media(run_dir: Path) -> Path | None:
-    files = sorted((run_dir / MEDIA).glob("recon_*.npz"))
-    return files[-1] if files else None
 
 
 def _cell_label(run: Run) -> str:
@@ -41,7 +35,7 @@ def _media_runs(ctx: Context, per_cell: bool = False) -> list[tuple[str, Run, Pa
         group = run.cell if per_cell else run.labels["method"]
         if group in chosen or run.key not in ctx.sources.get("runs", {}):
             continue
-        path = latest_media(ctx.store.run_dir(run.key))
+        path = media(ctx.experiment, ctx.store, run.key)
         if path is not None:
             chosen[group] = (_cell_label(run) if per_cell else policy_label(group), run, path)
     return list(chosen.values())
@@ -60,7 +54,7 @@ def reconstruction_figure(ctx: Context, paper_id: str, title: str, per_cell: boo
             ax.set_xticks([])
             ax.set_yticks([])
         axes[r][0].set_ylabel(f"{name}: {label}", fontsize=7, rotation=0, ha="right", va="center")
-        provenance[f"{name}: {label}"] = {"run": run.key, "cell": run.cell, "seed": run.seed, "media": str(path)}
+        provenance[f"{name}: {label}"] = {"run": run.key, "cell": run.cell, "seed": run.seed, "media": path.name}
     fig.suptitle(title + " (time left to right; each model shows its own replay sequence)", fontsize=8)
     fig.tight_layout()
     return save_figure(ctx, paper_id, fig, provenance)

@@ -15,6 +15,7 @@ from tia.rundir import atomic_write_json, atomic_write_text
 from pipeline import dag
 from pipeline.aggregate import final_returns
 from pipeline.renderers import Context, register
+from pipeline.renderers.claims import Finding, claim, compare
 from pipeline.renderers.common import first_evaluation_returns, panel_key, policy_label
 from pipeline.stats import welch_t_test
 
@@ -219,3 +220,16 @@ def text_ttest(ctx: Context) -> list[Path]:
     header = [key] + (["background"] if key == "task" else [])
     return write_table(ctx, "text_ttest", [*header, "t", "p (two-sided)", "dof", "seeds TIA/Dreamer", "paper"], rows,
                        "Welch's t-test of TIA against Dreamer on the final in-domain return.", provenance)
+
+
+@claim("table4", "With 2 distractors TIA returns more than Dreamer, in-domain and on transfer to 3 distractors.")
+def tia_beats_dreamer_with_two_distractors(ctx: Context) -> list[Finding]:
+    return [compare(ctx, e.name, e.name, {"method": "tia", "distractors": 2}, {"method": "dreamer", "distractors": 2},
+                    "table4") for e in ctx.experiment.evaluations]
+
+
+@claim("table3", "Trained on natural video, TIA transfers better than Dreamer to an unseen video class.")
+def tia_transfers_better_on_dmc(ctx: Context) -> list[Finding]:
+    tasks = dict.fromkeys(run.labels["task"] for run in ctx.experiment.runs)
+    return [compare(ctx, task, "transfer", {"task": task, "method": "tia", "background": "video"},
+                    {"task": task, "method": "dreamer", "background": "video"}, "table3") for task in tasks]

@@ -86,13 +86,13 @@ def test_tables_and_figures_name_methods_and_policies_as_their_registries_do(mon
 
 
 def media_run(store, key: str, method: str, cell: str, **labels):
-    """A finished run of ``method`` with one media dump, as tia.media writes it."""
+    """A finished run of ``method`` whose media dump (as tia.media writes it) the aggregates keep."""
     import numpy as np
 
     from pipeline.experiments import Run
     from pipeline.renderers.media import PANELS
 
-    media = store.run_dir(key) / "media"
+    media = store.run_copies("c") / key / "media"
     media.mkdir(parents=True)
     frames = np.zeros((1, 4, 8, 8, 3), np.uint8)  # (B, T, H, W, 3)
     np.savez(media / "recon_00001000.npz", **{panel: frames for panel, _ in PANELS[method]})

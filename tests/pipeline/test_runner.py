@@ -231,23 +231,25 @@ def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs,
     from pipeline.cli import render
     from pipeline.store import Store
 
-    configs("tiny", TINY_EXPERIMENT)
+    spec = {**TINY_EXPERIMENT, "overrides": [*TINY_EXPERIMENT["overrides"], "budget.media_every=500"]}
+    configs("tiny", spec)
     experiment = experiments.load("tiny")
     runner.run(experiment, store, DebugExecutor())
-    render(experiment, store)
+    assert render(experiment, store)[1] == []
     clone = Store.at(tmp_path / "clone", tmp_path / "clone_figs")
     shutil.copytree(store.experiment_dir("tiny"), clone.experiment_dir("tiny"))
     _, missing, _ = render(experiment, clone)
     for name in ("long.csv", "summary.csv", "sources.json"):
         assert (clone.experiment_dir("tiny") / name).read_text() == (store.experiment_dir("tiny") / name).read_text()
-    table = (clone.figure_dir("tiny") / "table4.json").read_text()
-    assert table == (store.figure_dir("tiny") / "table4.json").read_text()
-    assert all(m.startswith("fig5") for m in missing)  # only the media, which live in the run directories
+    assert missing == []  # the reconstruction figure too: the aggregates keep a copy of each cell's media
+    for name in ("table4.json", "fig5.json", "fig5.png"):
+        assert (clone.figure_dir("tiny") / name).read_bytes() == (store.figure_dir("tiny") / name).read_bytes()
     # Stages the experiment no longer has (the runs of another seed) are no longer reported; the
     # reference policies' evaluations do not depend on the seed of the runs and stay.
-    configs("tiny", {**TINY_EXPERIMENT, "seeds": [1]})
+    configs("tiny", {**spec, "seeds": [1]})
     render(experiments.load("tiny"), clone)
     assert set(pd.read_csv(clone.experiment_dir("tiny") / "long.csv")["source"]) == {"reference"}
+    assert list(clone.run_copies("tiny").iterdir()) == []
 
 
 def pipeline_command(store, *args):

@@ -1,0 +1,44 @@
+import shutil
+import subprocess
+
+import pytest
+
+from pipeline.cli import main
+from pipeline.renderers import PAPER_ORDER, RENDERERS
+from pipeline.renderers.claims import CLAIMS
+from pipeline.report import heading
+from tests.pipeline.conftest import REPO
+
+
+def test_every_output_and_claim_is_in_the_report_with_the_command_that_produces_it(store, capsys):
+    assert main(["figures", "--results", str(store.root), "--figures", str(store.figures)]) == 0
+    report = (store.figures / "README.md").read_text()
+    assert set(PAPER_ORDER) == set(RENDERERS)
+    positions = [report.index(f"## {heading(paper_id)}: {RENDERERS[paper_id].title}\n") for paper_id in PAPER_ORDER]
+    assert positions == sorted(positions)  # the paper's order
+    # Without data: the command and its cost, at the experiment's budget and at smoke.
+    assert ("- `dmc_transfer`: `python -m pipeline run dmc_transfer` (75 runs, 75,000,000 env steps at budget "
+            "`paper`; `budget=smoke`: 15 runs, 45,000 env steps)") in report
+    for claim in CLAIMS:
+        assert f"| {claim.text} | {claim.output} | - | - | no data: run `python -m pipeline run" in report
+    assert "**not enough data**" in report and "**holds**" not in report
+    assert "λ_Radv" in report  # Table 2 needs no runs
+
+
+def tracked(folder: str) -> list[str]:
+    done = subprocess.run(["git", "ls-files", folder], cwd=REPO, capture_output=True, text=True)
+    if done.returncode != 0:
+        pytest.skip("not a git checkout")
+    return done.stdout.split()
+
+
+def test_the_committed_report_and_figures_rebuild_unchanged_from_a_fresh_clone(tmp_path, capsys):
+    """As on a fresh clone: the committed aggregates only, no raw runs, no render stamps."""
+    files = tracked("results") + tracked("paper_figs")
+    assert "paper_figs/README.md" in files
+    for name in files:
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(REPO / name, tmp_path / name)
+    assert main(["figures", "--results", str(tmp_path / "results"), "--figures", str(tmp_path / "paper_figs")]) == 0
+    changed = [name for name in files if (tmp_path / name).read_bytes() != (REPO / name).read_bytes()]
+    assert changed == []
