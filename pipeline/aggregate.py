@@ -84,7 +84,10 @@ def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[st
                                             "path": str(store.eval_path(node.key))}
         # The std over episodes is recomputed from the returns: one definition (tia.returns) for
         # every number of a table, whichever learner version wrote the evaluation.
-        for metric, value in zip(("return", "return_std"), mean_std(result["returns"])):
+        values = dict(zip(("return", "return_std"), mean_std(result["returns"])))
+        if result.get("background_share"):  # DMC with a background: what share of the pixels it replaced
+            values["background_share"] = sum(result["background_share"]) / len(result["background_share"])
+        for metric, value in values.items():
             rows.append({**labels, "source": source, "eval": node.payload.name, "step": step,
                          "metric": metric, "value": value})
     frame = pd.DataFrame(rows, columns=COLUMNS)

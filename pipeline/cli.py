@@ -206,20 +206,24 @@ def cmd_figures(args: argparse.Namespace) -> int:
             print(f"  missing {line}")
     if args.experiments:
         return 0
-    configs = Experiment("configs", "", [], "", [], [], [], [], 0, {})  # Table 2: drawn from configs/ alone
+    from pipeline.renderers import RENDERERS
+
+    # Table 2 and the random-policy pixel shares: drawn from configs/ and the envs alone, no runs.
+    configs = Experiment("configs", "", [r.paper_id for r in RENDERERS.values() if r.from_configs], "", [], [], [],
+                         [], 0, {})
     stamp = stamps.up_to_date(configs, store)
     if stamp is None:
         from pipeline import aggregate
-        from pipeline.renderers import RENDERERS, Context
+        from pipeline.renderers import Context
 
         written = []
-        for renderer in [r for r in RENDERERS.values() if r.from_configs]:
-            written += renderer.render(Context(configs, aggregate.read_empty(), store, {}))
+        for paper_id in configs.outputs:
+            written += RENDERERS[paper_id].render(Context(configs, aggregate.read_empty(), store, {}))
         stamps.record(configs, store, written, [])
     else:
         written = [Path(p) for p in stamp["outputs"]]
     rendered.append(report.Rendered(configs, written))
-    print(f"configs: Table 2 under {store.figure_dir('configs')}")
+    print(f"configs: {', '.join(configs.outputs)} under {store.figure_dir('configs')}")
     print(f"report: {report.write(rendered, store)}")
     return 0
 

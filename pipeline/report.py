@@ -109,10 +109,10 @@ def _section(paper_id: str, rendered: list[Rendered], store: Store) -> list[str]
     elif reference.get("source"):
         lines += [f"*The paper* ({reference['source']}): its numbers stand beside ours, marked [paper] or in the "
                   "'paper' column.", ""]
-    listing = [r for r in rendered if paper_id in r.experiment.outputs or (renderer.from_configs and r.has(paper_id))]
+    listing = [r for r in rendered if paper_id in r.experiment.outputs]
     for item in [r for r in listing if r.has(paper_id)]:
         experiment = item.experiment
-        origin = _provenance(experiment, store) if experiment.runs else "drawn from `configs/`"
+        origin = _provenance(experiment, store) if experiment.runs else "drawn from `configs/` and the envs, no runs"
         lines += [f"**Ours**: {origin}.", ""]
         if renderer.kind == "table":
             lines += [(store.figure_dir(experiment.output_name) / f"{paper_id}.md").read_text().rstrip(), ""]

@@ -30,9 +30,12 @@ from pipeline.store import PAPER_REFERENCE, Store
 STAMP = ".rendered.json"
 AGGREGATES = ("long.csv", "summary.csv", "sources.json")
 PACKAGE = Path(__file__).resolve().parent
-#: The code whose output the stamp vouches for (the learner's config holds the methods' labels and colours).
+#: The code whose output the stamp vouches for (the learner's config holds the methods' labels and colours;
+#: the DMC env and its pixel-share measurement draw the random-policy pixel shares).
+LEARNER = Path(config_module.__file__).parent
 CODE = (PACKAGE / "aggregate.py", PACKAGE / "stats.py", *sorted((PACKAGE / "renderers").glob("*.py")),
-        Path(config_module.__file__), Path(lambdas.__file__))
+        Path(config_module.__file__), Path(lambdas.__file__), LEARNER / "envs" / "dmc.py",
+        LEARNER / "envs" / "pixel_share.py")
 
 
 def _stat(path: Path) -> str:

@@ -27,6 +27,15 @@ def test_in_domain_evaluation_plays_the_videos_the_run_was_trained_on(tmp_path):
     assert evaluate(run, episodes=1, episode_seed=1).returns != result.returns
 
 
+def test_dmc_evaluations_record_per_episode_the_share_of_pixels_the_background_replaced():
+    video = tiny_config("env=dmc", "env.background=video", "env.num_videos=2", "env.time_limit=40").env
+    result = evaluate_policy("random", video, episodes=2)
+    assert len(result.background_share) == 2 and all(0.3 < share < 1.0 for share in result.background_share)
+    assert result.summary()["background_share"] == result.background_share
+    clean = evaluate_policy("random", tiny_config("env=dmc", "env.time_limit=40").env, episodes=1)
+    assert clean.background_share is None and "background_share" not in clean.summary()
+
+
 def test_meaningless_counts_and_seeds_fail_with_the_key(tmp_path, capsys):
     for args, message in ((["episodes=0"], "'episodes' must be a positive integer, got 0"),
                           (["episodes=ten"], "'episodes' must be an integer, got 'ten'"),

@@ -44,12 +44,14 @@ class Returns:
 
     returns: list[float]
     env_info: dict[str, Any]  # the env's provenance, e.g. the videos of a video background
+    background_share: list[float] | None = None  # per episode, the share of pixels a DMC background replaced
 
     def summary(self) -> dict[str, Any]:
         """Returns with their mean and sample std over the episodes (the evaluation JSON)."""
         mean, std = mean_std(self.returns)
-        return {"returns": self.returns, "mean": mean, "std": std, "episodes": len(self.returns),
-                "env_info": self.env_info}
+        summary = {"returns": self.returns, "mean": mean, "std": std, "episodes": len(self.returns),
+                   "env_info": self.env_info}
+        return summary if self.background_share is None else {**summary, "background_share": self.background_share}
 
 
 def _with_env(config: Config, env_overrides: dict[str, Any]) -> Config:
@@ -69,10 +71,14 @@ def _check_counts(episodes: int, episode_seed: int, env_seed: int | None) -> Non
 def run_policy(policy: Policy, env_config: EnvConfig, episodes: int, episode_seed: int, env_seed: int) -> Returns:
     """``episodes`` episodes of ``policy`` on the env built from ``env_config`` with ``env_seed``."""
     env = make_env(env_config, env_seed)
+    share = getattr(env.unwrapped, "episode_background_share", lambda: None)
     try:
-        returns = [episode_return(run_episode(env, policy, derive_seed(episode_seed, EVALUATION_EPISODES, k)))
-                   for k in range(episodes)]
-        return Returns(returns, getattr(env.unwrapped, "provenance", dict)())
+        returns, shares = [], []
+        for k in range(episodes):
+            returns.append(episode_return(run_episode(env, policy, derive_seed(episode_seed, EVALUATION_EPISODES, k))))
+            shares.append(share())
+        return Returns(returns, getattr(env.unwrapped, "provenance", dict)(),
+                       None if None in shares else shares)
     finally:
         env.close()
 

@@ -3,8 +3,10 @@ description: >-
   Walker Run and Cheetah Run, evaluated in-domain and on another video class. Without a video folder
   the backgrounds are the embedded offline set (embedded:train, transfer on embedded:transfer), not
   Kinetics; pass env.video_source=<driving_car folder> and edit the transfer env for the paper's.
-  GPU work at the paper budget; budget=smoke checks the whole structure in minutes.
-outputs: [table3, text_ttest]
+  Its evaluations also measure the share of pixels the background replaces on the three domains
+  the paper gives it for (random reference policy and trained runs). GPU work at the paper budget;
+  budget=smoke checks the whole structure in minutes.
+outputs: [table3, text_ttest, text_pixel_share]
 budget: paper
 seeds: [0, 1, 2, 3, 4]
 budgets:

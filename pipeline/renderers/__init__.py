@@ -62,7 +62,7 @@ class Renderer:
 RENDERERS: dict[str, Renderer] = {}
 #: The paper's outputs in the order the reproduction report shows them: figures, tables, text.
 PAPER_ORDER = ("fig1", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9a", "fig9b", "fig9c", "fig10", "fig11", "fig12",
-               "table2", "table3", "table4", "text_ttest")
+               "table2", "table3", "table4", "text_ttest", "text_pixel_share")
 
 
 def register(paper_id: str, title: str, kind: str, needs: str, has_data: Callable[[Context], bool],

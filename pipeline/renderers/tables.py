@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from pathlib import Path
@@ -15,7 +16,7 @@ from tia.rundir import atomic_write_json, atomic_write_text
 from pipeline import dag
 from pipeline.aggregate import final_returns
 from pipeline.renderers import Context, register
-from pipeline.renderers.claims import Finding, claim, compare
+from pipeline.renderers.claims import FAILS, HOLDS, NO_DATA, Finding, claim, compare
 from pipeline.renderers.common import first_evaluation_returns, panel_key, policy_label
 from pipeline.stats import welch_t_test
 
@@ -233,3 +234,82 @@ def tia_transfers_better_on_dmc(ctx: Context) -> list[Finding]:
     tasks = dict.fromkeys(run.labels["task"] for run in ctx.experiment.runs)
     return [compare(ctx, task, "transfer", {"task": task, "method": "tia", "background": "video"},
                     {"task": task, "method": "dreamer", "background": "video"}, "table3") for task in tasks]
+
+
+#: Frames of a uniform-random episode per domain for the shares measured at render time.
+PIXEL_SHARE_FRAMES = 100
+#: How far (in percentage points) a measured share may lie from the paper's for the claim to hold.
+PIXEL_SHARE_TOLERANCE = 10.0
+
+
+@functools.lru_cache(maxsize=None)
+def random_frame_shares() -> dict[str, float]:
+    """Per DMC domain, the share of pixels the background replaces (colour rule, the original's) in
+    PIXEL_SHARE_FRAMES frames of a uniform-random episode, rendered now (tia.envs.pixel_share)."""
+    from tia.envs.pixel_share import DOMAIN_TASKS, pixel_share
+
+    return {domain: pixel_share(task, "color", PIXEL_SHARE_FRAMES, 0) for domain, task in DOMAIN_TASKS.items()}
+
+
+def evaluation_shares(ctx: Context) -> dict[tuple[str, str], list[float]]:
+    """(domain, policy) -> the background share of each in-domain evaluation (trained runs and the
+    reference policies) that recorded one."""
+    from tia.envs.dmc import TASKS
+
+    first = ctx.experiment.evaluations[0].name if ctx.experiment.evaluations else "in_domain"
+    rows = ctx.frame[(ctx.frame["metric"] == "background_share") & (ctx.frame["eval"] == first)]
+    shares: dict[tuple[str, str], list[float]] = {}
+    for (task, method), part in rows.groupby(["task", "method"], sort=False):
+        shares.setdefault((TASKS[task][0], method), []).extend(part["value"].tolist())
+    return shares
+
+
+def _percent(values: list[float]) -> str:
+    mean, std = mean_std([100 * v for v in values])
+    return f"{mean:.0f} %" if len(values) == 1 else f"{mean:.0f} ± {std:.0f} % (n={len(values)})"
+
+
+@register("text_pixel_share", "Share of pixels the background replaces, per DMC domain", "table",
+          "DMC evaluations with a background (trained runs or the random reference policy)",
+          lambda ctx: not ctx.experiment.runs or bool(evaluation_shares(ctx)), from_configs=True)
+def text_pixel_share(ctx: Context) -> list[Path]:
+    paper = {c["domain"]: c["percent"] for c in (ctx.reference("text_pixel_share") or {}).get("cells", [])}
+    measured = random_frame_shares()
+    evaluations = evaluation_shares(ctx)
+    policies = list(dict.fromkeys(policy for _, policy in evaluations))
+    header = ["domain", "paper", f"random policy, {PIXEL_SHARE_FRAMES} frames rendered now",
+              *(f"{policy_label(p)}, in-domain evaluation episodes" for p in policies)]
+    rows, provenance = [], {}
+    for domain in sorted(measured, key=lambda d: (d not in paper, d)):
+        row = [domain, f"{paper[domain]} %" if domain in paper else "-", f"{100 * measured[domain]:.0f} %"]
+        row += [_percent(evaluations[(domain, p)]) if (domain, p) in evaluations else "-" for p in policies]
+        rows.append(row)
+        # Three decimals: a pixel more or less in a software renderer's frame must not change the file.
+        provenance[domain] = {"random_frames": round(measured[domain], 3),
+                              **{p: evaluations.get((domain, p)) for p in policies}}
+    caption = ("Share of the pixels of an observation that the background replaces (colour rule: the original "
+               "code's mask on its recoloured assets), per domain: from frames of a uniform-random episode rendered "
+               "when this table was drawn, and, where the results hold them, the mean over each evaluation's "
+               "episodes of the policy named (one evaluation per run; mean ± std over runs).")
+    return write_table(ctx, "text_pixel_share", header, rows, caption, provenance)
+
+
+@claim("text_pixel_share", "The background replaces the share of the pixels the paper gives per domain (within "
+                           f"{PIXEL_SHARE_TOLERANCE:g} points).")
+def pixel_shares_match_the_paper(ctx: Context) -> list[Finding]:
+    findings = []
+    cells = (ctx.reference("text_pixel_share") or {}).get("cells", [])
+    evaluations = evaluation_shares(ctx) if ctx.experiment.runs else {}
+    for cell in cells:
+        domain, percent = cell["domain"], cell["percent"]
+        measurements = {f"{PIXEL_SHARE_FRAMES} random-policy frames": [random_frame_shares()[domain]]} \
+            if not ctx.experiment.runs else {}
+        measurements.update({f"{policy_label(p)} evaluations": v for (d, p), v in evaluations.items() if d == domain})
+        for frames, values in measurements.items():
+            ours = 100 * sum(values) / len(values)
+            verdict = HOLDS if abs(ours - percent) <= PIXEL_SHARE_TOLERANCE else FAILS
+            count = f" (mean of {len(values)} evaluation{'s' * (len(values) != 1)})" if ctx.experiment.runs else ""
+            findings.append(Finding(f"{domain}, {frames}", f"{ours:.0f} %{count}", f"{percent} %", verdict))
+        if not measurements:
+            findings.append(Finding(domain, "no evaluation with a background on this domain", f"{percent} %", NO_DATA))
+    return findings

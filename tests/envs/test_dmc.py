@@ -86,6 +86,20 @@ def test_mask_covers_the_sky_and_never_the_agent(task, mask):
         assert background[np.isin(geoms, list(env._floor_geoms))].all()
 
 
+@pytest.mark.parametrize("background", ["noise", "video"])
+def test_an_episode_reports_the_share_of_pixels_its_background_replaced(background):
+    env = dmc("walker_run", background=background).unwrapped
+    env.reset(seed=0)
+    shares = [env.background_mask(env.render_raw()).mean()]
+    for _ in range(3):
+        env.step(np.ones(env.action_space.shape, np.float32))
+        shares.append(env.background_mask(env.render_raw()).mean())
+    assert env.episode_background_share() == pytest.approx(np.mean(shares))
+    env.reset(seed=1)
+    assert env.episode_background_share() == pytest.approx(env.background_mask(env.render_raw()).mean())
+    assert dmc("walker_run").unwrapped.episode_background_share() is None  # nothing replaced
+
+
 def test_missing_or_empty_video_folder_names_the_path(tmp_path):
     with pytest.raises(ConfigError, match=f"video folder {tmp_path / 'nope'} does not exist"):
         load(["env=dmc", "env.background=video", f"env.video_source={tmp_path / 'nope'}"])

@@ -114,3 +114,14 @@ def test_fig8_adversary_stays_at_the_mean_predictor_while_the_task_head_falls(st
     (claim,) = [c for c in CLAIMS if c.output == "fig8"]
     (finding,) = claim.check(Context(experiment, frame, store, {}))
     assert (finding.scope, finding.verdict) == ("ManyWorld, 2 distractors", verdict)
+
+
+def test_pixel_shares_are_checked_per_domain_against_the_papers(store):
+    share = {"source": "eval", "metric": "background_share", "eval": "in_domain"}
+    rows = [{**share, "method": "dreamer", "task": "walker_walk", "value": 0.60, "run": "a"},
+            {**share, "method": "dreamer", "task": "walker_run", "value": 0.64, "run": "b"},
+            {**share, "method": "tia", "task": "hopper_stand", "value": 0.50, "run": "c"}]
+    findings = {f.scope: (f.ours, f.paper, f.verdict) for f in check(store, "text_pixel_share", rows)}
+    assert findings == {"walker, Dreamer evaluations": ("62 % (mean of 2 evaluations)", "63 %", HOLDS),
+                        "hopper, TIA evaluations": ("50 % (mean of 1 evaluation)", "77 %", FAILS),
+                        "cheetah": ("no evaluation with a background on this domain", "83 %", NO_DATA)}

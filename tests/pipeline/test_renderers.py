@@ -121,3 +121,17 @@ def test_reconstruction_rows_are_named_by_their_model_and_fig12_shows_every_tia_
     dreamer_only = Context(Experiment("c", "", ["fig12"], "paper", [0], runs[:1], [], [], 0, {}),
                            context.frame, store, context.sources)
     assert not RENDERERS["fig12"].has_data(dreamer_only)
+
+
+def test_pixel_shares_show_random_frames_and_every_policys_evaluation_episodes(store):
+    share = {"env": "dmc", "background": "video", "eval": "in_domain", "metric": "background_share", "seed": 0}
+    frame = pd.DataFrame([{**share, "source": "reference", "method": "random", "task": "walker_run", "value": 0.5},
+                          {**share, "source": "eval", "method": "dreamer", "task": "walker_run", "value": 0.6},
+                          {**share, "source": "eval", "method": "dreamer", "task": "walker_walk", "value": 0.7},
+                          ]).reindex(columns=COLUMNS)
+    table = render(store, "text_pixel_share", frame)
+    assert table["header"] == ["domain", "paper", "random policy, 100 frames rendered now",
+                               "Random policy, in-domain evaluation episodes", "Dreamer, in-domain evaluation episodes"]
+    walker = next(row for row in table["rows"] if row[0] == "walker")
+    assert walker[1] == "63 %" and walker[3:] == ["50 %", "65 ± 7 % (n=2)"]
+    assert next(row for row in table["rows"] if row[0] == "cheetah")[3:] == ["-", "-"]

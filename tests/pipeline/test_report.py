@@ -20,9 +20,11 @@ def test_every_output_and_claim_is_in_the_report_with_the_command_that_produces_
     assert ("- `dmc_transfer`: `python -m pipeline run dmc_transfer` (75 runs, 75,000,000 env steps at budget "
             "`paper`; `budget=smoke`: 15 runs, 45,000 env steps)") in report
     for claim in CLAIMS:
-        assert f"| {claim.text} | {claim.output} | - | - | no data: run `python -m pipeline run" in report
-    assert "**not enough data**" in report and "**holds**" not in report
-    assert "λ_Radv" in report  # Table 2 needs no runs
+        if claim.output != "text_pixel_share":
+            assert f"| {claim.text} | {claim.output} | - | - | no data: run `python -m pipeline run" in report
+    # Table 2 and the random-policy pixel shares need no runs.
+    assert "λ_Radv" in report
+    assert "| text_pixel_share | `configs` | cheetah, 100 random-policy frames | 83 % | 83 % | **holds** |" in report
 
 
 def tracked(folder: str) -> list[str]:

@@ -175,6 +175,7 @@ class DMCEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, spec.shape, np.float32)
         self.observation_space = gym.spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
         self._steps = 0
+        self._shares: list[float] = []  # of the frames rendered since the last reset
 
     # ---- rendering -----------------------------------------------------------------------------
     def render_raw(self) -> np.ndarray:
@@ -202,7 +203,13 @@ class DMCEnv(gym.Env):
         if frame is not None:
             mask = self.background_mask(image)
             image[mask] = frame[mask]
+            self._shares.append(float(mask.mean()))
         return image
+
+    def episode_background_share(self) -> float | None:
+        """Mean share of pixels the background replaced in this episode's frames (None without one:
+        the paper's Walker 63 %, Hopper 77 %, Cheetah 83 %, measured on the frames a policy sees)."""
+        return float(np.mean(self._shares)) if self._shares else None
 
     # ---- gym API -------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -212,6 +219,7 @@ class DMCEnv(gym.Env):
             self.background.reset(seed)
         self.env.reset()
         self._steps = 0
+        self._shares = []
         return self.render(), {}
 
     def step(self, action: np.ndarray):
