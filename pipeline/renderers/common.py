@@ -68,11 +68,14 @@ def first_evaluation_returns(ctx: Context) -> pd.DataFrame:
     return finals[finals["eval"] == first]
 
 
-def mean_band(ax, rows: pd.DataFrame, label: str, **style: Any) -> pd.DataFrame:
-    """The mean over runs per step as a line and one (sample) std either side as a band; returns
-    the per-step statistics."""
-    stats = rows.groupby("step")["value"].agg(["mean", "std", "count"]).reset_index()
-    ax.plot(stats["step"], stats["mean"], label=label, **style)
-    ax.fill_between(stats["step"], stats["mean"] - stats["std"].fillna(0), stats["mean"] + stats["std"].fillna(0),
-                    alpha=0.2, **style)
-    return stats
+def seaborn():
+    """seaborn on matplotlib's file-only Agg backend, imported when a figure is drawn."""
+    pyplot()
+    import seaborn as sns
+
+    return sns
+
+
+def mean_band(ax, rows: pd.DataFrame, label: str, **style: Any) -> None:
+    """The mean over runs per step as a line, one (sample) std either side as a band (seaborn)."""
+    seaborn().lineplot(data=rows, x="step", y="value", estimator="mean", errorbar="sd", ax=ax, label=label, **style)

@@ -33,11 +33,44 @@ def panel_grid(panels: int, columns: int = 5) -> tuple[Any, list[Any]]:
     return fig, flat[:panels]
 
 
+def finish_figure(fig, axes: list[Any], xlabel: str, ylabel: str, title: str) -> None:
+    """Axis labels once (y on each row's first panel, x on each column's last), one legend for the
+    whole figure with every line of every panel, and the title."""
+    width = len({round(ax.get_position().x0, 3) for ax in axes})
+    entries: dict[str, Any] = {}
+    for i, ax in enumerate(axes):
+        ax.set_ylabel(ylabel if i % width == 0 else "")
+        ax.set_xlabel(xlabel if i + width >= len(axes) else "")
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(label, handle)
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.legend(list(entries.values()), list(entries), loc="upper center", bbox_to_anchor=(0.5, 0.0),
+               ncol=min(len(entries), 5), fontsize=8, frameon=False)
+
+
 def _panel_title(key: str, value: Any, rows: pd.DataFrame) -> str:
     if key == "distractors":
         return f"ManyWorld, {int(value)} distractor{'s' if int(value) != 1 else ''}"
     backgrounds = ", ".join(sorted(rows["background"].dropna().astype(str).unique()))
     return f"{str(value).replace('_', ' ').title()} ({backgrounds})"
+
+
+def _seeds(rows: pd.DataFrame, keys: list[str]) -> str:
+    """How many runs each curve of a panel averages: '2 seeds', or '1-2 seeds' when they differ."""
+    counts = rows.groupby(keys, dropna=False)["run"].nunique()
+    low, high = int(counts.min()), int(counts.max())
+    return f"{low if low == high else f'{low}-{high}'} seed{'s' if high != 1 else ''}"
+
+
+def _contents(frame: pd.DataFrame, key: str) -> str:
+    """What the panels of a figure hold, for its title."""
+    if key == "distractors":
+        return "ManyWorld, one panel per number of distractors"
+    backgrounds = " / ".join(sorted(frame["background"].dropna().astype(str).unique()))
+    return f"DeepMind Control ({backgrounds} background), one panel per task"
 
 
 #: Training-condition columns that may tell two curves of one method apart, and how a legend says them.
@@ -47,7 +80,8 @@ CONDITIONS = {"background": "{}", "num_videos": "{:.0f} videos", "distractors": 
 
 def _line_keys(rows: pd.DataFrame) -> list[str]:
     """method, plus every condition column that varies within one method's rows: two conditions of
-    one method (Dreamer with and without background) are two curves, never one pooled curve."""
+    one method (Dreamer with and without background) are two curves, never one pooled curve (drawn
+    in the method's colour, one line style per condition)."""
     varying = [c for c in CONDITIONS if (rows.groupby("method")[c].nunique(dropna=False) > 1).any()]
     return ["method", *varying]
 
@@ -60,30 +94,31 @@ def _line_label(keys: list[str], values: tuple) -> str:
     return policy_label(method) + (f" ({', '.join(extra)})" if extra else "")
 
 
-def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, title: str,
+#: Line styles of the training conditions one method is drawn in (colours stay the method's).
+STYLES = ("-", "--", ":", "-.")
+
+
+def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, heading: str,
                  select: dict[str, Any] | None = None) -> list[Path]:
     """One panel per task (or distractor count), one curve per training condition; ``select`` keeps
     the rows whose columns have the given values (Fig. 10: Dreamer only)."""
     frame = _select(ctx.frame[(ctx.frame["source"] == "train") & (ctx.frame["metric"] == metric)], select)
     key = panel_key(frame)
     panels = list(dict.fromkeys(frame[key].dropna()))
+    keys = [k for k in _line_keys(frame) if k != key]  # the panel says it
+    conditions = list(dict.fromkeys(tuple(map(str, v)) for v in frame[keys[1:]].itertuples(index=False)))
     fig, axes = panel_grid(len(panels))
     provenance: dict[str, Any] = {"metric": metric, "select": select or {}, "panels": {}}
     for ax, panel in zip(axes, panels):
         rows = frame[frame[key] == panel]
         provenance["panels"][str(panel)] = {}
-        keys = _line_keys(rows)
         for values, part in rows.groupby(keys, sort=False, dropna=False):
-            colour = method_colour(values[0]) if len(keys) == 1 else None
             label = _line_label(keys, values)
-            mean_band(ax, part, f"{label} (n={part['run'].nunique()})", color=colour)
+            style = STYLES[conditions.index(tuple(map(str, values[1:]))) % len(STYLES)]
+            mean_band(ax, part, label, color=method_colour(values[0]), linestyle=style)
             provenance["panels"][str(panel)][label] = sorted(part["run"].dropna().unique().tolist())
-        ax.set_title(_panel_title(key, panel, rows))
-        ax.set_xlabel("env steps")
-        ax.set_ylabel(ylabel)
-        ax.legend(fontsize=7)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+        ax.set_title(f"{_panel_title(key, panel, rows)}; {_seeds(rows, keys)}", fontsize=9)
+    finish_figure(fig, axes, "env steps", ylabel, f"{heading}: {_contents(frame, key)}")
     return save_figure(ctx, paper_id, fig, provenance)
 
 
@@ -102,18 +137,22 @@ def _has_train(metric: str, select: dict[str, Any] | None = None):
 LEARNING = "evaluation return (mean ± std over seeds)"
 
 
-def _learning_curves(paper_id: str, title: str, select: dict[str, Any] | None = None) -> None:
+def _learning_curves(paper_id: str, title: str, heading: str, select: dict[str, Any] | None = None) -> None:
     needs = "eval/return curves in the runs' metrics.jsonl"
     if select:
         needs += f" ({', '.join(f'{k}={v}' for k, v in select.items())})"
     register(paper_id, title, "figure", needs, _has_train("eval/return", select))(
-        lambda ctx: curve_figure(ctx, paper_id, "eval/return", LEARNING, title, select))
+        lambda ctx: curve_figure(ctx, paper_id, "eval/return", LEARNING, heading, select))
 
 
-_learning_curves("fig6", "Learning curves (ManyWorld; DMC with natural video)")
-_learning_curves("fig9a", "Cheetah Run with 16 background videos", {"num_videos": 16})
-_learning_curves("fig10", "Dreamer with and without video background on the DMC domains", {"method": "dreamer"})
-_learning_curves("fig11", "TIA against Dreamer on the DMC domains (natural video)", {"background": "video"})
+_learning_curves("fig6", "Learning curves of TIA, Dreamer and Dreamer-Inverse (ManyWorld; DMC with natural video)",
+                 "Learning curves")
+_learning_curves("fig9a", "Cheetah Run with 16 background videos", "Learning curves with 16 background videos",
+                 {"num_videos": 16})
+_learning_curves("fig10", "Dreamer with and without video background on the DMC domains",
+                 "Dreamer with and without background", {"method": "dreamer"})
+_learning_curves("fig11", "TIA against Dreamer on the DMC domains (natural video)", "TIA against Dreamer",
+                 {"background": "video"})
 
 
 @register("fig8", "Reward dissociation: reward NLL of the task head, the adversary and a mean predictor", "figure",
@@ -134,13 +173,10 @@ def fig8(ctx: Context) -> list[Path]:
         for name, part in rows.groupby("metric", sort=False):
             mean_band(ax, part, name)
         ax.axhline(HALF_LOG_2PI, color="grey", linestyle=":", linewidth=1, label=f"lower bound {HALF_LOG_2PI:.3f}")
-        ax.set_title(_panel_title(key, panel, rows))
-        ax.set_xlabel("env steps")
-        ax.set_ylabel("reward NLL, -ln p(r)")
-        ax.legend(fontsize=7)
+        ax.set_title(f"{_panel_title(key, panel, rows)}; {_seeds(rows, ['metric'])}", fontsize=9)
         provenance["panels"][str(panel)] = sorted(rows["run"].dropna().unique().tolist())
-    fig.suptitle("Reward dissociation during learning (TIA)", fontsize=10)
-    fig.tight_layout()
+    finish_figure(fig, axes, "env steps", "reward NLL, -ln p(r)",
+                  f"Reward dissociation during learning (TIA, mean ± std over seeds): {_contents(frame, key)}")
     return save_figure(ctx, "fig8", fig, provenance)
 
 
@@ -154,21 +190,17 @@ def _has_finals(column: str | None = None):
 def final_bars(ctx: Context, paper_id: str, x: str, title: str, xlabel: str) -> list[Path]:
     finals = first_evaluation_returns(ctx)
     groups = list(dict.fromkeys(finals["background"].fillna("-")))
-    fig, axes = pyplot().subplots(1, len(groups), figsize=(4.5 * len(groups), 3.2), squeeze=False)
+    fig, axes = panel_grid(len(groups))
     provenance: dict[str, Any] = {}
-    for ax, group in zip(axes[0], groups):
+    for ax, group in zip(axes, groups):
         part = finals[finals["background"].fillna("-") == group]
         for method, rows in part.groupby("method", sort=False):
             stats = rows.groupby(x)["value"].agg(["mean", "std"]).reset_index()
             ax.errorbar(stats[x].astype(str), stats["mean"], yerr=stats["std"].fillna(0), marker="o", capsize=3,
                         label=policy_label(method), color=method_colour(method))
             provenance[f"{group}/{method}"] = rows["run"].tolist()
-        ax.set_title(f"background: {group}")
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel("final return")
-        ax.legend(fontsize=7)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+        ax.set_title(f"background: {group}; {_seeds(part, ['method', x])}", fontsize=9)
+    finish_figure(fig, axes, xlabel, "final return (mean ± std over seeds)", title)
     return save_figure(ctx, paper_id, fig, provenance)
 
 

@@ -135,3 +135,21 @@ def test_pixel_shares_show_random_frames_and_every_policys_evaluation_episodes(s
     walker = next(row for row in table["rows"] if row[0] == "walker")
     assert walker[1] == "63 %" and walker[3:] == ["50 %", "65 ± 7 % (n=2)"]
     assert next(row for row in table["rows"] if row[0] == "cheetah")[3:] == ["-", "-"]
+
+
+def test_a_figure_labels_its_axes_once_and_has_one_legend_with_every_line():
+    from pipeline.renderers.curves import finish_figure, panel_grid
+
+    fig, axes = panel_grid(7, columns=5)  # two rows: 5 panels, then 2
+    for i, ax in enumerate(axes):
+        ax.plot([0, 1], [0, 1], label="Dreamer")
+        if i % 2:
+            ax.plot([0, 1], [1, 0], label="TIA")
+        ax.legend()
+    finish_figure(fig, axes, "env steps", "return", "title")
+    assert [ax.get_ylabel() for ax in axes] == ["return", "", "", "", "", "return", ""]
+    assert [ax.get_xlabel() for ax in axes] == ["", "", "env steps", "env steps", "env steps", "env steps",
+                                                "env steps"]
+    assert all(ax.get_legend() is None for ax in axes)
+    (legend,) = fig.legends
+    assert [text.get_text() for text in legend.get_texts()] == ["Dreamer", "TIA"]
