@@ -57,12 +57,14 @@ def _command(experiment: Experiment) -> str:
 
 
 def _provenance(experiment: Experiment, store: Store) -> str:
-    """Budget, finished runs n/N, seeds and the commits that trained them (from sources.json)."""
+    """What produced an output, with the finished runs n/N (from sources.json)."""
+    from pipeline.renderers.common import origin
+
     path = store.experiment_dir(experiment.output_name) / "sources.json"
-    runs = json.loads(path.read_text()).get("runs", {}) if path.is_file() else {}
-    commits = sorted({(r.get("git_commit") or "unknown")[:7] for r in runs.values()})
-    return (f"experiment `{experiment.output_name}`, budget `{experiment.budget}`, {len(runs)}/{len(experiment.runs)} "
-            f"runs, seeds {', '.join(map(str, experiment.seeds))}, commit {', '.join(commits) or '-'}")
+    sources = json.loads(path.read_text()) if path.is_file() else {}
+    if not experiment.runs:
+        return origin(experiment, sources)
+    return f"{origin(experiment, sources)}, {len(sources.get('runs', {}))}/{len(experiment.runs)} runs"
 
 
 def _claims_table(rendered: list[Rendered], store: Store) -> list[str]:
@@ -112,8 +114,7 @@ def _section(paper_id: str, rendered: list[Rendered], store: Store) -> list[str]
     listing = [r for r in rendered if paper_id in r.experiment.outputs]
     for item in [r for r in listing if r.has(paper_id)]:
         experiment = item.experiment
-        origin = _provenance(experiment, store) if experiment.runs else "drawn from `configs/` and the envs, no runs"
-        lines += [f"**Ours**: {origin}.", ""]
+        lines += [f"**Ours**: {_provenance(experiment, store)}.", ""]
         if renderer.kind == "table":
             lines += [(store.figure_dir(experiment.output_name) / f"{paper_id}.md").read_text().rstrip(), ""]
         else:

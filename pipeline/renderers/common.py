@@ -1,5 +1,6 @@
 """What the renderers share: names and colours of methods, the long table's final returns, the
-panel rule of curve figures, the mean-and-band curve, and how a figure is saved."""
+panel rule of curve figures, the mean-and-band curve, what produced an output, and how a figure is
+saved."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from pipeline.renderers import Context
 
 if TYPE_CHECKING:
     import pandas as pd
+
+    from pipeline.experiments import Experiment
 
 
 def policy_label(name: str) -> str:
@@ -41,7 +44,19 @@ def pyplot():
     return plt
 
 
+def origin(experiment: Experiment, sources: dict[str, Any]) -> str:
+    """Which experiment, budget, seeds and commit produced an output (the commits that trained its runs)."""
+    if not experiment.runs:
+        return "drawn from configs/ and the envs, no runs"
+    commits = sorted({(run.get("git_commit") or "unknown")[:7] for run in sources.get("runs", {}).values()})
+    return (f"experiment {experiment.output_name}, budget {experiment.budget}, seeds "
+            f"{', '.join(map(str, experiment.seeds))}, commit {', '.join(commits) or '-'}")
+
+
 def save_figure(ctx: Context, paper_id: str, figure, provenance: dict[str, Any]) -> list[Path]:
+    # Above the title (which hangs from just below the top edge): what produced the figure.
+    figure.text(0.0, 1.0, f"ours: {origin(ctx.experiment, ctx.sources)}", fontsize=6, color="grey",
+                ha="left", va="bottom")
     out = ctx.out_dir
     paths = []
     for suffix in ("png", "pdf"):

@@ -17,7 +17,7 @@ from pipeline import dag
 from pipeline.aggregate import final_returns
 from pipeline.renderers import Context, register
 from pipeline.renderers.claims import FAILS, HOLDS, NO_DATA, Finding, claim, compare
-from pipeline.renderers.common import first_evaluation_returns, panel_key, policy_label
+from pipeline.renderers.common import first_evaluation_returns, origin, panel_key, policy_label
 from pipeline.stats import welch_t_test
 
 if TYPE_CHECKING:
@@ -35,6 +35,7 @@ def write_table(ctx: Context, paper_id: str, header: list[str], rows: list[list[
                 provenance: dict[str, Any]) -> list[Path]:
     """Markdown, LaTeX (booktabs) and a JSON sidecar with the data behind every cell."""
     out = ctx.out_dir
+    caption = f"{caption} Ours: {origin(ctx.experiment, ctx.sources)}."
     md = [f"**{caption}**", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     md += ["| " + " | ".join(row) + " |" for row in rows]
     atomic_write_text(out / f"{paper_id}.md", "\n".join(md) + "\n")
