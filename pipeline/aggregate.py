@@ -168,6 +168,12 @@ def _keep_media(experiment: Experiment, store: Store) -> None:
             shutil.rmtree(folder)
 
 
+def read_sources(experiment: Experiment, store: Store) -> dict[str, Any]:
+    """The experiment's sources.json (which run and evaluation fed which rows); empty before any."""
+    path = store.experiment_dir(experiment.output_name) / "sources.json"
+    return read_json(path, _restore_advice(path)) if path.is_file() else {}
+
+
 def read_empty() -> pd.DataFrame:
     return pd.DataFrame(columns=COLUMNS)
 

@@ -13,7 +13,6 @@ any other ``key=value`` (Hydra syntax) changes every run's config.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from pathlib import Path
@@ -171,9 +170,7 @@ def render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str],
     from pipeline.renderers import RENDERERS, Context
 
     aggregate.write(experiment, store)
-    sources_path = store.experiment_dir(experiment.output_name) / "sources.json"
-    sources = json.loads(sources_path.read_text()) if sources_path.exists() else {}
-    ctx = Context(experiment, aggregate.read(experiment, store), store, sources)
+    ctx = Context.of(experiment, store)
     written, missing = [], []
     for paper_id in experiment.outputs:
         renderer = RENDERERS[paper_id]

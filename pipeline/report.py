@@ -15,7 +15,7 @@ same bytes.
 from __future__ import annotations
 
 import dataclasses
-import json
+import functools
 from pathlib import Path
 from typing import Any
 
@@ -45,33 +45,38 @@ def _cost(experiment: Experiment) -> str:
     return f"{len(experiment.runs)} runs, {steps:,} env steps"
 
 
+@functools.lru_cache(maxsize=None)
+def _smoke_cost(name: str) -> str | None:
+    """An experiment's cost at the smoke budget (loaded once, however many outputs list it)."""
+    try:
+        return _cost(load(name, [SMOKE]))
+    except ExperimentError:
+        return None  # an experiment whose cells the smoke schedule cannot hold: its own cost is enough
+
+
 def _command(experiment: Experiment) -> str:
     """The command that produces an experiment's outputs, with its cost at its budget and at smoke."""
     text = f"`{experiment.command}` ({_cost(experiment)} at budget `{experiment.budget}`"
-    if experiment.budget != "smoke":
-        try:
-            text += f"; `{SMOKE}`: {_cost(load(experiment.name, [SMOKE]))}"
-        except ExperimentError:
-            pass  # an experiment whose cells the smoke schedule cannot hold: its own cost is enough
-    return text + ")"
+    smoke = _smoke_cost(experiment.name) if experiment.budget != "smoke" else None
+    return text + (f"; `{SMOKE}`: {smoke}" if smoke else "") + ")"
 
 
 def _provenance(experiment: Experiment, store: Store) -> str:
     """What produced an output, with the finished runs n/N (from sources.json)."""
+    from pipeline.aggregate import read_sources
     from pipeline.renderers.common import origin
 
-    path = store.experiment_dir(experiment.output_name) / "sources.json"
-    sources = json.loads(path.read_text()) if path.is_file() else {}
+    sources = read_sources(experiment, store)
     if not experiment.runs:
         return origin(experiment, sources)
     return f"{origin(experiment, sources)}, {len(sources.get('runs', {}))}/{len(experiment.runs)} runs"
 
 
 def _claims_table(rendered: list[Rendered], store: Store) -> list[str]:
-    from pipeline import aggregate
     from pipeline.renderers import Context
     from pipeline.renderers.claims import CLAIMS, NO_DATA, Finding
 
+    contexts: dict[str, Context] = {}  # each experiment's aggregates, read once for all its claims
     lines = ["| claim | output | experiment | scope | ours | paper | verdict |", "|---|---|---|---|---|---|---|"]
     for claim in CLAIMS:
         first = len(lines)  # the claim's text on its first row only
@@ -79,9 +84,9 @@ def _claims_table(rendered: list[Rendered], store: Store) -> list[str]:
         with_data = [r for r in listing if r.has(claim.output)]
         for item in with_data:
             experiment = item.experiment
-            sources_path = store.experiment_dir(experiment.output_name) / "sources.json"
-            sources = json.loads(sources_path.read_text()) if sources_path.is_file() else {}
-            ctx = Context(experiment, aggregate.read(experiment, store), store, sources)
+            if experiment.output_name not in contexts:
+                contexts[experiment.output_name] = Context.of(experiment, store)
+            ctx = contexts[experiment.output_name]
             findings = claim.check(ctx) or [Finding("", "no run in a condition this claim compares", "", NO_DATA)]
             for finding in findings:
                 lines.append(f"| {claim.text if len(lines) == first else ''} | {claim.output} | "

@@ -38,6 +38,13 @@ class Context:
         path.mkdir(parents=True, exist_ok=True)
         return path
 
+    @classmethod
+    def of(cls, experiment: Experiment, store: Store) -> Context:
+        """An experiment's aggregates as they stand in the results folder."""
+        from pipeline import aggregate
+
+        return cls(experiment, aggregate.read(experiment, store), store, aggregate.read_sources(experiment, store))
+
     def reference(self, paper_id: str) -> dict[str, Any] | None:
         return paper_reference(paper_id)
 

@@ -83,8 +83,10 @@ def matches(column: pd.Series, value: Any) -> pd.Series:
 
 def finals(ctx: Context, eval_name: str | None = None, **labels: Any) -> list[float]:
     """Final returns of the runs trained as ``labels`` on one evaluation (default: the first, in-domain)."""
-    rows = first_evaluation_returns(ctx) if eval_name is None else final_returns(ctx.frame)
-    if eval_name is not None:
+    if eval_name is None:
+        rows = first_evaluation_returns(ctx)
+    else:
+        rows = final_returns(ctx.frame)
         rows = rows[rows["eval"] == eval_name]
     for column, value in labels.items():
         rows = rows[matches(rows[column], value)]

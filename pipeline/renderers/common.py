@@ -76,11 +76,15 @@ def panel_key(frame: pd.DataFrame) -> str:
     return "task" if frame["task"].notna().any() else "distractors"
 
 
+def first_evaluation(ctx: Context) -> str:
+    """The name of the experiment's first evaluation (in-domain)."""
+    return ctx.experiment.evaluations[0].name if ctx.experiment.evaluations else "in_domain"
+
+
 def first_evaluation_returns(ctx: Context) -> pd.DataFrame:
     """The runs' final returns on the experiment's first evaluation (in-domain)."""
-    first = ctx.experiment.evaluations[0].name if ctx.experiment.evaluations else "in_domain"
     finals = final_returns(ctx.frame)
-    return finals[finals["eval"] == first]
+    return finals[finals["eval"] == first_evaluation(ctx)]
 
 
 def seaborn():

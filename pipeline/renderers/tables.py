@@ -17,7 +17,7 @@ from pipeline import dag
 from pipeline.aggregate import final_returns
 from pipeline.renderers import Context, register
 from pipeline.renderers.claims import FAILS, HOLDS, NO_DATA, Finding, claim, compare
-from pipeline.renderers.common import first_evaluation_returns, origin, panel_key, policy_label
+from pipeline.renderers.common import first_evaluation, first_evaluation_returns, origin, panel_key, policy_label
 from pipeline.stats import welch_t_test
 
 if TYPE_CHECKING:
@@ -257,8 +257,7 @@ def evaluation_shares(ctx: Context) -> dict[tuple[str, str], list[float]]:
     reference policies) that recorded one."""
     from tia.envs.dmc import TASKS
 
-    first = ctx.experiment.evaluations[0].name if ctx.experiment.evaluations else "in_domain"
-    rows = ctx.frame[(ctx.frame["metric"] == "background_share") & (ctx.frame["eval"] == first)]
+    rows = ctx.frame[(ctx.frame["metric"] == "background_share") & (ctx.frame["eval"] == first_evaluation(ctx))]
     shares: dict[tuple[str, str], list[float]] = {}
     for (task, method), part in rows.groupby(["task", "method"], sort=False):
         shares.setdefault((TASKS[task][0], method), []).extend(part["value"].tolist())

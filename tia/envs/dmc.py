@@ -207,8 +207,8 @@ class DMCEnv(gym.Env):
         return image
 
     def episode_background_share(self) -> float | None:
-        """Mean share of pixels the background replaced in this episode's frames (None without one:
-        the paper's Walker 63 %, Hopper 77 %, Cheetah 83 %, measured on the frames a policy sees)."""
+        """Mean share of pixels the background replaced in this episode's frames, the ones a policy
+        saw (None without a background); the paper gives it per domain (text_pixel_share)."""
         return float(np.mean(self._shares)) if self._shares else None
 
     # ---- gym API -------------------------------------------------------------------------------
