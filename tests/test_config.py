@@ -63,7 +63,7 @@ def test_from_dict_rejects_unknown_and_missing_keys():
 def test_every_registered_method_and_env_has_its_presets_and_builds():
     from tia.agents.agent import build_world_model
     from tia.agents.world_model import WorldModel
-    from tia.config import ENVS, METHODS, config_dir, resolve
+    from tia.config import ENVS, METHODS, config_dir, env_from_dict, env_preset, resolve
     from tia.envs import make_env
 
     assert sorted(METHODS) == sorted(p.stem for p in (config_dir() / "method").glob("*.yaml"))
@@ -74,10 +74,10 @@ def test_every_registered_method_and_env_has_its_presets_and_builds():
         world_model = build_world_model(config, (32, 32, 3), 2)
         assert type(world_model) is resolve(entry.world_model) and isinstance(world_model, WorldModel)
     for name, entry in ENVS.items():
-        config = load([f"env={name}", "env.time_limit=1000"])
-        assert isinstance(config.env, entry.config)
-        env = make_env(config.env, seed=0)
-        assert env.spec.id == entry.gym_id and env.spec.max_episode_steps == 1000 // config.env.action_repeat
+        config = env_from_dict({**env_preset(name), "time_limit": 1000})
+        assert isinstance(config, entry.config)
+        env = make_env(config, seed=0)
+        assert env.spec.id == entry.gym_id and env.spec.max_episode_steps == 1000 // config.action_repeat
         env.close()
 
 

@@ -60,6 +60,22 @@ class DMCConfig:
     camera: int  # camera id (the original: 0 for every domain)
 
 
+@dataclass(kw_only=True)
+class AtariConfig:
+    """Atari 2600 from pixels through ale-py, preprocessed as the original (see :mod:`tia.envs.atari`)."""
+
+    name: Literal["atari"] = "atari"
+    game: str  # an ale-py game id, e.g. demon_attack (list: tia.envs.atari.games())
+    image_size: int  # square observation size in pixels (64)
+    time_limit: int  # frames per episode (108,000 = 27,000 agent steps)
+    action_repeat: int  # frames per agent decision, the last two max-pooled (4)
+    sticky_actions: float  # probability that the previous action repeats on a frame (0.25)
+    full_action_space: bool  # all 18 actions, whatever the game uses (true)
+    noop_max: int  # at most this many random no-ops after a reset (30)
+    grayscale: bool  # one channel (true) or RGB
+    life_done: bool  # whether a lost life ends the episode (the original: false)
+
+
 # ---- methods -------------------------------------------------------------------------------------
 @dataclass(kw_only=True)
 class DreamerMethod:
@@ -146,6 +162,8 @@ ENVS: dict[str, EnvEntry] = {
     "manyworld": EnvEntry(ManyWorldConfig, "tia/ManyWorld-v0", "tia.envs.manyworld:ManyWorldEnv",
                           "tia.envs.manyworld:check_config", seeded=False),
     "dmc": EnvEntry(DMCConfig, "tia/DMC-v0", "tia.envs.dmc:DMCEnv", "tia.envs.dmc:check_config", seeded=True),
+    "atari": EnvEntry(AtariConfig, "tia/Atari-v0", "tia.envs.atari:AtariEnv", "tia.envs.atari:check_config",
+                      seeded=False),
 }
 # The config sections a run may hold, as the registry lists them.
 MethodConfig = Union[tuple(entry.config for entry in METHODS.values())]  # type: ignore[valid-type]
@@ -375,6 +393,18 @@ def env_from_dict(values: dict[str, Any]) -> EnvConfig:
     env = _build_tagged(values, TAGGED_UNIONS["env"], "env")
     check_env(env)
     return env
+
+
+def env_preset(name: str) -> dict[str, Any]:
+    """The values of an env preset (``configs/env/<name>.yaml``) alone: an env without a method or
+    model sizes (a scripted policy's, or one whose learner has no preset for it yet)."""
+    import yaml
+
+    folder = config_dir() / "env"
+    if not (folder / f"{name}.yaml").is_file():
+        valid = ", ".join(sorted(p.stem for p in folder.glob("*.yaml")))
+        raise ConfigError(f"unknown env preset '{name}'; valid choices: {valid} (files under configs/env/)")
+    return yaml.safe_load((folder / f"{name}.yaml").read_text())
 
 
 def to_dict(config: Config) -> dict[str, Any]:

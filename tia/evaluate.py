@@ -29,7 +29,7 @@ import torch
 import yaml
 
 from tia.agents.agent import Agent
-from tia.config import Config, ConfigError, EnvConfig, compose, from_dict, hydra_flags, to_dict
+from tia.config import Config, ConfigError, EnvConfig, env_from_dict, env_preset, from_dict, hydra_flags, to_dict
 from tia.envs import make_env
 from tia.envs.policies import SCRIPTED_POLICIES, Policy
 from tia.returns import mean_std
@@ -179,9 +179,7 @@ def main(argv: list[str] | None = None) -> int:
                                      "env_seed": env_seed, **result.summary()})
             print(f"wrote {path}", file=sys.stderr)
         else:
-            values = compose([f"env={options.get('env', 'manyworld')}"])
-            values["env"].update(env_overrides)
-            env_config = from_dict(values).env
+            env_config = env_from_dict({**env_preset(options.get("env", "manyworld")), **env_overrides})
             result = evaluate_policy(options["policy"], env_config, episodes, episode_seed, env_seed)
     except (ConfigError, RunDirError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)

@@ -25,3 +25,14 @@ def test_preview_writes_a_contact_sheet_and_a_video(tmp_path):
     sheet = np.asarray(Image.open(out.with_suffix(".png")))
     assert sheet.shape == (2 * 64 * 2, 8 * 64 * 2, 3)
     assert out.with_suffix(".mp4").stat().st_size > 1000
+
+
+def test_preview_shows_grayscale_atari_frames_and_refuses_unknown_options(tmp_path, capsys):
+    out = tmp_path / "atari"
+    assert preview.main(["env=atari", "env.game=pong", "frames=3", f"out={out}"]) == 0
+    from PIL import Image
+
+    sheet = np.asarray(Image.open(out.with_suffix(".png")))
+    assert sheet.shape == (64 * 2, 8 * 64 * 2, 3) and np.array_equal(sheet[..., 0], sheet[..., 2])
+    assert preview.main(["method=tia"]) == 2
+    assert "unknown option 'method'; valid: env, env.<key>, frames, out, seed" in capsys.readouterr().err

@@ -32,6 +32,10 @@ def test_dmc_passes_the_gymnasium_checker_with_every_background(variant):
     assert checked("tia/DMC-v0", task="walker_run", time_limit=20, **variant) == []
 
 
+def test_atari_passes_the_gymnasium_checker():
+    assert checked("tia/Atari-v0", game="demon_attack", time_limit=400) == []
+
+
 def test_the_original_continuous_background_stream_is_an_option_and_fails_the_seed_check():
     with pytest.raises(AssertionError, match=r"reset\(seed=123\)` is non-deterministic"):
         checked("tia/DMC-v0", background="noise", background_stream="continuous")

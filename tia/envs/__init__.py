@@ -1,7 +1,9 @@
-"""Environments with uint8 (H, W, C) image observations and Box actions in [-1, 1].
+"""Environments with uint8 (H, W, C) image observations and float action vectors (A,): a Box in
+[-1, 1] for the continuous-control envs, one-hot vectors (:class:`tia.envs.spaces.OneHot`) for Atari.
 
 ``make_env(config, seed)`` builds the env a config names; every env is also registered with
-Gymnasium (``tia/ManyWorld-v0``, ``tia/DMC-v0``) and passes ``gymnasium.utils.env_checker.check_env``:
+Gymnasium (``tia/ManyWorld-v0``, ``tia/DMC-v0``, ``tia/Atari-v0``) and passes
+``gymnasium.utils.env_checker.check_env``:
 ``gym.make("tia/DMC-v0", task="walker_run", render_mode="rgb_array")`` works with Gymnasium's
 wrappers (``RecordVideo``...). The time limit is the env's own (``time_limit`` env steps, i.e.
 ``time_limit / action_repeat`` agent steps, after which it truncates); ``make_env`` also sets it as

@@ -7,6 +7,8 @@ from typing import ClassVar, Protocol
 import gymnasium as gym
 import numpy as np
 
+from tia.envs.spaces import OneHot
+
 
 class Policy(Protocol):
     """What :func:`tia.rollout.run_episode` drives: reset at episode start, then one action per step."""
@@ -17,7 +19,8 @@ class Policy(Protocol):
 
 
 class RandomPolicy:
-    """Uniform random actions over the action box, seeded per episode."""
+    """Uniform random actions over the action box (a uniform one-hot for discrete actions, as the
+    original's prefill), seeded per episode."""
 
     label: ClassVar[str] = "Random policy"  # its name in tables and figures
 
@@ -31,6 +34,8 @@ class RandomPolicy:
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         assert self._space is not None, "reset() first"
+        if isinstance(self._space, OneHot):
+            return self._space.one_hot(int(self._rng.integers(self._space.n)))
         low, high = self._space.low, self._space.high
         return self._rng.uniform(low, high).astype(np.float32)
 

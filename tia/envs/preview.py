@@ -1,35 +1,42 @@
 """See what the agent sees: a PNG contact sheet and an mp4 of an env's observations.
 
     python -m tia.envs.preview env=dmc env.task=cheetah_run env.background=video [frames=48] [out=preview] [seed=0]
+    python -m tia.envs.preview env=atari env.game=demon_attack
 
-Any env preset and ``env.<key>=value`` of the learner's config works (ManyWorld too). The frames
-come from a uniform-random policy; the files are ``<out>.png`` and ``<out>.mp4``.
+Any env preset (``env=``, default manyworld) and its ``env.<key>=value`` work. The frames come from a
+uniform-random policy (seeded); grayscale frames are shown in grey; the files are ``<out>.png`` and
+``<out>.mp4``.
 """
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import yaml
 
-from tia.config import ConfigError, load
+from tia.config import ConfigError, env_from_dict, env_preset
 from tia.envs import make_env
+from tia.envs.policies import RandomPolicy
 
 OPTIONS = ("frames", "out", "seed")
 
 
 def collect(env, frames: int, seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
+    policy = RandomPolicy()
     obs, _ = env.reset(seed=seed)
+    policy.reset(env, seed)
     out = [obs]
     while len(out) < frames:
-        obs, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        obs, _, terminated, truncated, _ = env.step(policy.act(obs))
         out.append(obs)
         if terminated or truncated:
             obs, _ = env.reset(seed=seed + len(out))
             out.append(obs)
-    return np.stack(out[:frames])  # (N, H, W, 3)
+    images = np.stack(out[:frames])  # (N, H, W, C)
+    return np.repeat(images, 3, -1) if images.shape[-1] == 1 else images  # (N, H, W, 3)
 
 
 def write_png(frames: np.ndarray, path: Path, columns: int = 8, scale: int = 2) -> None:
@@ -55,26 +62,44 @@ def write_mp4(frames: np.ndarray, path: Path, fps: int = 25, scale: int = 4) -> 
         container.mux(stream.encode(None))
 
 
+def _parse(args: list[str]) -> tuple[dict[str, str], str, dict[str, Any]]:
+    """(options, env preset, env key overrides) of ``key=value`` arguments."""
+    options: dict[str, str] = {}
+    preset, env_overrides = "manyworld", {}
+    for arg in args:
+        key, sep, value = arg.partition("=")
+        if not sep:
+            raise ConfigError(f"expected key=value, got '{arg}'")
+        if key in OPTIONS:
+            options[key] = value
+        elif key == "env":
+            preset = value
+        elif key.startswith("env."):
+            env_overrides[key[4:]] = yaml.safe_load(value)
+        else:
+            raise ConfigError(f"unknown option '{key}'; valid: env, env.<key>, {', '.join(OPTIONS)}")
+    return options, preset, env_overrides
+
+
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if any(a in ("-h", "--help") for a in args):
         print(__doc__)
         return 0
-    options = {k: v for k, _, v in (a.partition("=") for a in args) if k in OPTIONS}
-    overrides = [a for a in args if a.partition("=")[0] not in OPTIONS]
     try:
-        config = load(overrides)
+        options, preset, env_overrides = _parse(args)
+        config = env_from_dict({**env_preset(preset), **env_overrides})
         frames, seed = int(options.get("frames", 48)), int(options.get("seed", 0))
     except (ConfigError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    env = make_env(config.env, seed)
+    env = make_env(config, seed)
     images = collect(env, frames, seed)
     out = Path(options.get("out", "preview"))
     out.parent.mkdir(parents=True, exist_ok=True)
     write_png(images, out.with_suffix(".png"))
     write_mp4(images, out.with_suffix(".mp4"))
-    print(f"wrote {out.with_suffix('.png')} and {out.with_suffix('.mp4')} ({frames} frames of {config.env.name})")
+    print(f"wrote {out.with_suffix('.png')} and {out.with_suffix('.mp4')} ({frames} frames of {config.name})")
     return 0
 
 
