@@ -1,3 +1,4 @@
+import pytest
 import torch
 import torch.nn.functional as F
 
@@ -53,3 +54,76 @@ def test_glorot_and_orthogonal_initialisation():
     assert rssm.cell.bias_ih.abs().sum() == 0 and rssm.obs_in.bias.abs().sum() == 0
     limit = (6 / (832 + 200 + 200)) ** 0.5  # glorot-uniform on the (in, out) kernel
     assert rssm.obs_in.weight.abs().max() <= limit
+
+
+# ---- DreamerV2's discrete RSSM ------------------------------------------------------------------
+def test_discrete_rssm_has_the_original_parameter_counts():
+    from tia.models.networks import count_parameters
+    from tia.models.rssm import DiscreteRSSM
+
+    # 32 x 32 classes, deter and hidden 600, 18 Atari actions; embeddings of the depth-48 and depth-16 encoders.
+    assert count_parameters(DiscreteRSSM(32, 32, 600, 600, action_dim=18, embed_dim=1536)) == 5_664_848
+    assert count_parameters(DiscreteRSSM(32, 32, 600, 600, action_dim=18, embed_dim=512)) == 5_050_448
+
+
+def test_discrete_states_are_one_hot_samples_with_straight_through_gradients():
+    from tia.models.rssm import DiscreteRSSM
+
+    torch.manual_seed(0)
+    rssm = DiscreteRSSM(latents=4, classes=5, deter=7, hidden=6, action_dim=3, embed_dim=11)
+    post, prior = rssm.observe(torch.randn(2, 6, 11), torch.randn(2, 6, 3))
+    for state in (post, prior):
+        assert state.logits.shape == state.stoch.shape == (2, 6, 20) and state.deter.shape == (2, 6, 7)
+        grouped = rssm.grouped(state.stoch.detach())  # (2, 6, 4, 5)
+        assert set(grouped.unique().tolist()) == {0.0, 1.0} and (grouped.sum(-1) == 1).all()
+    assert RSSM.feat(post).shape == (2, 6, 27)
+    # d sample / d logits is that of the probabilities: a loss on the sample reaches the logits.
+    logits = torch.randn(3, 4, 5, requires_grad=True)
+    from tia.models.distributions import one_hot_sample
+
+    weights = torch.randn(3, 4, 5)
+    (one_hot_sample(logits) * weights).sum().backward()
+    expected, = torch.autograd.grad((logits.softmax(-1) * weights).sum(), logits)
+    torch.testing.assert_close(logits.grad, expected)
+
+
+def test_layer_norm_gru_keeps_most_of_its_state_through_the_update_bias():
+    from tia.models.rssm import LayerNormGRUCell
+
+    cell = LayerNormGRUCell(4, 3)
+    torch.nn.init.zeros_(cell.layer.weight), torch.nn.init.zeros_(cell.layer.bias)
+    state = torch.randn(2, 3)
+    # All gate inputs 0: reset 0.5, candidate tanh(0) = 0, update sigmoid(0 - 1).
+    torch.testing.assert_close(cell(torch.randn(2, 4), state), (1 - torch.sigmoid(torch.tensor(-1.0))) * state)
+
+
+def test_categorical_kl_matches_torch_distributions():
+    from tia.models.distributions import categorical_kl
+
+    p, q = torch.randn(6, 4, 5), torch.randn(6, 4, 5)
+    expected = torch.distributions.kl_divergence(torch.distributions.Categorical(logits=p),
+                                                 torch.distributions.Categorical(logits=q)).sum(-1)
+    torch.testing.assert_close(categorical_kl(p, q), expected)
+    torch.testing.assert_close(categorical_kl(p, p), torch.zeros(6), atol=1e-6, rtol=0)
+
+
+def test_kl_balancing_weighs_the_prior_and_posterior_terms_in_either_direction():
+    from tia.models.distributions import categorical_kl
+    from tia.models.rssm import DiscreteRSSM, DiscreteState
+
+    rssm = DiscreteRSSM(latents=4, classes=5, deter=3, hidden=3, action_dim=1, embed_dim=2)
+    for direction, (first, second) in {"original": ("prior", "post"), "paper": ("post", "prior")}.items():
+        logits = {"post": torch.randn(8, 20, requires_grad=True), "prior": torch.randn(8, 20, requires_grad=True)}
+        states = {k: DiscreteState(v, torch.zeros(8, 20), torch.zeros(8, 3)) for k, v in logits.items()}
+        loss, value = rssm.balanced_kl(states["post"], states["prior"], 0.8, 0.0, direction)
+        grads = torch.autograd.grad(loss, [logits["prior"], logits["post"]])
+        kl = categorical_kl(rssm.grouped(logits[first]), rssm.grouped(logits[second])).mean()
+        torch.testing.assert_close(loss, kl)
+        torch.testing.assert_close(value.mean(), kl.detach())
+        full = torch.autograd.grad(kl, [logits["prior"], logits["post"]])
+        torch.testing.assert_close(grads[0], 0.8 * full[0])  # the prior learns with weight 0.8
+        torch.testing.assert_close(grads[1], 0.2 * full[1])
+    floored, _ = rssm.balanced_kl(states["post"], states["prior"], 0.8, 1e3, "paper")
+    torch.testing.assert_close(floored, torch.tensor(1e3))
+    with pytest.raises(ValueError, match="unknown KL direction 'forward'; valid choices: original, paper"):
+        rssm.balanced_kl(states["post"], states["prior"], 0.8, 0.0, "forward")

@@ -1,7 +1,8 @@
-"""The few distributions Dreamer V1 needs, as plain tensor functions (reference sections 1.6-1.8).
+"""The few distributions Dreamer needs, as plain tensor functions.
 
 Unit-variance Normals model images, rewards, values and inverse-model actions; diagonal Gaussians
-are the RSSM states; a tanh-transformed Normal is the actor.
+are the V1 RSSM states; a tanh-transformed Normal is the V1 actor. DreamerV2's states are groups of
+categoricals, sampled as one-hot vectors with straight-through gradients.
 """
 
 from __future__ import annotations
@@ -57,6 +58,29 @@ def diag_gaussian_kl(mean1: torch.Tensor, std1: torch.Tensor, mean2: torch.Tenso
 @float32
 def diag_gaussian_entropy(std: torch.Tensor) -> torch.Tensor:
     return (0.5 + HALF_LOG_2PI + torch.log(std)).sum(-1)
+
+
+def one_hot_sample(logits: torch.Tensor) -> torch.Tensor:
+    """A one-hot sample per categorical over the last dim of logits (*B, K), with the straight-through
+    gradient of its probabilities (sample + (p - stop_grad(p))), as the original's ``OneHotDist``."""
+    probs = logits.float().softmax(-1)
+    index = torch.multinomial(probs.reshape(-1, probs.shape[-1]), 1).reshape(probs.shape[:-1])
+    sample = F.one_hot(index, probs.shape[-1]).to(probs.dtype)
+    return sample + (probs - probs.detach())  # (*B, K); exactly one-hot in value
+
+
+@float32
+def categorical_kl(p_logits: torch.Tensor, q_logits: torch.Tensor) -> torch.Tensor:
+    """KL(p || q) of independent categoricals: logits (*B, L, K), summed over the L latents."""
+    p_log = p_logits.log_softmax(-1)
+    return (p_log.exp() * (p_log - q_logits.log_softmax(-1))).sum((-2, -1))
+
+
+@float32
+def categorical_entropy(logits: torch.Tensor) -> torch.Tensor:
+    """Entropy of independent categoricals: logits (*B, L, K), summed over the L latents."""
+    log = logits.log_softmax(-1)
+    return -(log.exp() * log).sum((-2, -1))
 
 
 class TanhNormal:

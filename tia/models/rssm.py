@@ -1,14 +1,15 @@
-"""Gaussian recurrent state-space model of Dreamer V1 (reference section 1.5)."""
+"""Recurrent state-space models: Dreamer V1's Gaussian one (reference section 1.5) and DreamerV2's
+discrete one (32 categoricals of 32 classes, a layer-normalised GRU, KL balancing)."""
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, TypeVar
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-from tia.models.distributions import diag_gaussian_kl
+from tia.models.distributions import categorical_kl, diag_gaussian_kl, one_hot_sample
 from tia.models.networks import keras_init_
 
 MIN_STD = 0.1
@@ -23,14 +24,35 @@ class State(NamedTuple):
     deter: torch.Tensor  # (*B, D)
 
     def map(self, fn) -> "State":
-        return State(*(fn(x) for x in self))
+        return _map(self, fn)
 
     def detach(self) -> "State":
-        return self.map(torch.Tensor.detach)
+        return _map(self, torch.Tensor.detach)
 
-    @staticmethod
-    def stack(states: list["State"], dim: int) -> "State":
-        return State(*(torch.stack(xs, dim) for xs in zip(*states)))
+
+class DiscreteState(NamedTuple):
+    """A discrete RSSM state, flat over its latents (L categoricals of K classes, S = L K)."""
+
+    logits: torch.Tensor  # (*B, S)
+    stoch: torch.Tensor  # (*B, S): L one-hot vectors, straight-through
+    deter: torch.Tensor  # (*B, D)
+
+    def map(self, fn) -> "DiscreteState":
+        return _map(self, fn)
+
+    def detach(self) -> "DiscreteState":
+        return _map(self, torch.Tensor.detach)
+
+
+AnyState = TypeVar("AnyState", State, DiscreteState)
+
+
+def _map(state: AnyState, fn) -> AnyState:
+    return type(state)(*(fn(x) for x in state))
+
+
+def stack_states(states: list[AnyState], dim: int) -> AnyState:
+    return type(states[0])(*(torch.stack(xs, dim) for xs in zip(*states)))
 
 
 class RSSM(nn.Module):
@@ -45,12 +67,20 @@ class RSSM(nn.Module):
         super().__init__()
         self.stoch_size, self.deter_size = stoch, deter
         self.img_in = nn.Linear(stoch + action_dim, hidden)
-        self.cell = nn.GRUCell(hidden, deter)
+        self.cell = self._make_cell(hidden, deter)
         self.img_out = nn.Linear(deter, hidden)
-        self.img_dist = nn.Linear(hidden, 2 * stoch)
+        self.img_dist = nn.Linear(hidden, self._stats_size(stoch))
         self.obs_in = nn.Linear(deter + embed_dim, hidden)
-        self.obs_dist = nn.Linear(hidden, 2 * stoch)
+        self.obs_dist = nn.Linear(hidden, self._stats_size(stoch))
         keras_init_(self)
+
+    @staticmethod
+    def _make_cell(hidden: int, deter: int) -> nn.Module:
+        return nn.GRUCell(hidden, deter)
+
+    @staticmethod
+    def _stats_size(stoch: int) -> int:
+        return 2 * stoch  # mean and pre-softplus std
 
     @property
     def feat_size(self) -> int:
@@ -64,7 +94,7 @@ class RSSM(nn.Module):
     def feat(state: State) -> torch.Tensor:
         return torch.cat([state.stoch, state.deter], -1)  # (*B, S + D)
 
-    def _gaussian(self, stats: torch.Tensor, deter: torch.Tensor) -> State:
+    def _state(self, stats: torch.Tensor, deter: torch.Tensor) -> State:
         mean, pre_std = stats.chunk(2, -1)
         std = F.softplus(pre_std) + MIN_STD
         stoch = mean + std * torch.randn_like(mean)
@@ -77,14 +107,14 @@ class RSSM(nn.Module):
     def _embed_part(self, embed: torch.Tensor) -> torch.Tensor:
         return F.linear(embed, self.obs_in.weight[:, self.deter_size:], self.obs_in.bias)
 
-    def _prior(self, prev: State, action_part: torch.Tensor) -> State:
+    def _prior(self, prev, action_part: torch.Tensor) -> State:
         x = F.elu(F.linear(prev.stoch, self.img_in.weight[:, :self.stoch_size]) + action_part)
         deter = self.cell(x, prev.deter)
-        return self._gaussian(self.img_dist(F.elu(self.img_out(deter))), deter)
+        return self._state(self.img_dist(F.elu(self.img_out(deter))), deter)
 
-    def _posterior(self, prior: State, embed_part: torch.Tensor) -> State:
+    def _posterior(self, prior, embed_part: torch.Tensor) -> State:
         x = F.elu(F.linear(prior.deter, self.obs_in.weight[:, :self.deter_size]) + embed_part)
-        return self._gaussian(self.obs_dist(x), prior.deter)
+        return self._state(self.obs_dist(x), prior.deter)
 
     def img_step(self, prev: State, action: torch.Tensor) -> State:
         """Prior one step ahead; action (B, A) is the action taken in ``prev``."""
@@ -110,9 +140,79 @@ class RSSM(nn.Module):
             state = self._posterior(prior, embed_parts[:, t])
             posts.append(state)
             priors.append(prior)
-        return State.stack(posts, 1), State.stack(priors, 1)
+        return stack_states(posts, 1), stack_states(priors, 1)
 
     @staticmethod
     def kl(post: State, prior: State) -> torch.Tensor:
         """KL(post || prior) per state, summed over the stochastic dims; gradients reach both sides."""
         return diag_gaussian_kl(post.mean, post.std, prior.mean, prior.std)
+
+
+class LayerNormGRUCell(nn.Module):
+    """DreamerV2's GRU: one dense layer on [input, state], layer-normalised, split into reset,
+    candidate and update gates; the update gate's bias starts at -1 so a new cell mostly keeps its state."""
+
+    def __init__(self, input_size: int, hidden_size: int, update_bias: float = -1.0):
+        super().__init__()
+        self.layer = nn.Linear(input_size + hidden_size, 3 * hidden_size)
+        self.norm = nn.LayerNorm(3 * hidden_size, eps=1e-3)  # Keras' epsilon
+        self.update_bias = update_bias
+
+    def forward(self, x: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        parts = self.norm(self.layer(torch.cat([x, state], -1)).float()).to(x.dtype)
+        reset, candidate, update = parts.chunk(3, -1)
+        candidate = torch.tanh(torch.sigmoid(reset) * candidate)
+        update = torch.sigmoid(update + self.update_bias)
+        return update * candidate + (1 - update) * state  # (B, D)
+
+
+class DiscreteRSSM(RSSM):
+    """DreamerV2's RSSM: the state's stochastic part is ``latents`` one-hot categoricals of ``classes``
+    classes each, sampled with straight-through gradients; the GRU is :class:`LayerNormGRUCell`. The
+    layers are V1's (the split first layers included), with logits in place of mean and std."""
+
+    def __init__(self, latents: int, classes: int, deter: int, hidden: int, action_dim: int, embed_dim: int):
+        super().__init__(latents * classes, deter, hidden, action_dim, embed_dim)
+        self.latents, self.classes = latents, classes
+
+    @staticmethod
+    def _make_cell(hidden: int, deter: int) -> nn.Module:
+        return LayerNormGRUCell(hidden, deter)
+
+    @staticmethod
+    def _stats_size(stoch: int) -> int:
+        return stoch  # one logit per class of every latent
+
+    def initial(self, batch: int, device: torch.device | str = "cpu") -> DiscreteState:
+        zeros = lambda size: torch.zeros(batch, size, device=device)  # noqa: E731
+        return DiscreteState(zeros(self.stoch_size), zeros(self.stoch_size), zeros(self.deter_size))
+
+    def grouped(self, flat: torch.Tensor) -> torch.Tensor:
+        """(*B, L K) -> (*B, L, K)."""
+        return flat.reshape(*flat.shape[:-1], self.latents, self.classes)
+
+    def _state(self, stats: torch.Tensor, deter: torch.Tensor) -> DiscreteState:
+        stoch = one_hot_sample(self.grouped(stats)).flatten(-2).to(stats.dtype)
+        return DiscreteState(stats, stoch, deter)
+
+    def kl(self, post: DiscreteState, prior: DiscreteState) -> torch.Tensor:  # type: ignore[override]
+        """KL(post || prior) per state, summed over the latents; gradients reach both sides."""
+        return categorical_kl(self.grouped(post.logits), self.grouped(prior.logits))
+
+    def balanced_kl(self, post: DiscreteState, prior: DiscreteState, balance: float, free: float,
+                    direction: str) -> tuple[torch.Tensor, torch.Tensor]:
+        """(loss, per-state KL) of KL balancing: ``balance`` weighs the term that trains the prior
+        towards the (stopped) posterior, 1 - ``balance`` the one that trains the posterior; each
+        batch-mean term is floored at ``free`` nats. ``direction`` "original" is the TIA code's
+        KL(prior || post) for both terms; "paper" is the DreamerV2 paper's KL(post || prior)."""
+        post_logits, prior_logits = self.grouped(post.logits), self.grouped(prior.logits)
+        if direction == "original":
+            trains_prior = categorical_kl(prior_logits, post_logits.detach())
+            trains_post = categorical_kl(prior_logits.detach(), post_logits)
+        elif direction == "paper":
+            trains_prior = categorical_kl(post_logits.detach(), prior_logits)
+            trains_post = categorical_kl(post_logits, prior_logits.detach())
+        else:
+            raise ValueError(f"unknown KL direction '{direction}'; valid choices: original, paper")
+        loss = balance * trains_prior.mean().clamp(min=free) + (1 - balance) * trains_post.mean().clamp(min=free)
+        return loss, trains_prior.detach()
