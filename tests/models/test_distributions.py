@@ -31,3 +31,11 @@ def test_mode_is_the_most_likely_sample_and_near_the_mean():
 def test_unit_normal_log_prob_includes_the_constant():
     x = torch.zeros(2, 4, 4, 3)
     torch.testing.assert_close(unit_normal_log_prob(x, x, 3), torch.full((2,), -0.5 * 48 * 1.8378770664093453))
+
+
+def test_bernoulli_log_prob_takes_soft_targets():
+    from tia.models.distributions import bernoulli_log_prob
+
+    logits, target = torch.randn(5), torch.tensor([0.0, 1.0, 0.995, 0.5, 0.3])
+    p = torch.sigmoid(logits)
+    torch.testing.assert_close(bernoulli_log_prob(target, logits), target * p.log() + (1 - target) * (1 - p).log())

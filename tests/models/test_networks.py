@@ -74,3 +74,25 @@ def test_decoder_equals_the_plain_transposed_convolutions(size):
         x = deconv(x)
         x = torch.relu(x) if i < 3 else x
     torch.testing.assert_close(decoder(feat), x.permute(0, 2, 3, 1), rtol=1e-5, atol=1e-5)
+
+
+def test_dreamerv2_atari_networks_match_the_original_parameter_counts():
+    """Reference section 7, Atari: 64x64x1 frames, ELU, depth 48 (task) and 16 (distractor), feat 1624."""
+    from tia.models.networks import MLP
+
+    assert count_parameters(ConvEncoder(48, 64, channels=1, activation="elu")) == 1_549_776
+    assert count_parameters(ConvEncoder(16, 64, channels=1, activation="elu")) == 172_528
+    assert count_parameters(ConvDecoder(1624, 48, 64, out_channels=2, activation="elu")) == 10_499_282  # mask decoders
+    assert count_parameters(ConvDecoder(1624, 16, 64, out_channels=2, activation="elu")) == 1_722_098
+    assert count_parameters(ConvDecoder(1624, 16, 64, out_channels=1, activation="elu")) == 1_721_521
+    assert count_parameters(MLP(1624, 1, 400, 4)) == 1_131_601  # reward, discount and both adversaries
+
+
+def test_the_activation_is_applied_and_checked():
+    torch.manual_seed(0)
+    relu, elu = ConvEncoder(4, 32), ConvEncoder(4, 32, activation="elu")
+    elu.load_state_dict(relu.state_dict())
+    obs = torch.rand(2, 32, 32, 3) - 0.5
+    assert not torch.equal(relu(obs), elu(obs)) and (relu(obs) >= 0).all() and (elu(obs) < 0).any()
+    with pytest.raises(ValueError, match="unknown activation 'gelu'; valid choices: relu, elu"):
+        ConvDecoder(8, 4, 32, activation="gelu")

@@ -21,10 +21,15 @@ class OptimGroup:
 
 
 class Optimizers:
-    """One Adam per group (TF's betas; TF's epsilon value, applied PyTorch-style: see docs/deviations.md)."""
+    """One Adam per group (TF's betas; TF's epsilon value, applied PyTorch-style: see docs/deviations.md).
 
-    def __init__(self, groups: list[OptimGroup], eps: float, clip: float, fused: bool = False):
-        self.clip = clip
+    ``weight_decay`` is DreamerV2's decoupled decay: every parameter of a group is multiplied by
+    (1 - weight_decay) before its Adam step, not scaled by the learning rate (unlike AdamW).
+    """
+
+    def __init__(self, groups: list[OptimGroup], eps: float, clip: float, fused: bool = False,
+                 weight_decay: float = 0.0):
+        self.clip, self.weight_decay = clip, weight_decay
         self.params = {g.name: g.parameters() for g in groups}
         # fused: one kernel per step on CUDA (the default there); the CPU keeps the per-tensor loop.
         self.adams = {g.name: torch.optim.Adam(self.params[g.name], lr=g.lr, betas=(0.9, 0.999), eps=eps,
@@ -47,6 +52,9 @@ class Optimizers:
         if not params:
             return torch.zeros((), device=self.params[name][0].device)
         norm = torch.nn.utils.clip_grad_norm_(params, self.clip)
+        if self.weight_decay:
+            with torch.no_grad():
+                torch._foreach_mul_(self.params[name], 1 - self.weight_decay)
         self.adams[name].step()
         return norm
 

@@ -60,6 +60,13 @@ def diag_gaussian_entropy(std: torch.Tensor) -> torch.Tensor:
     return (0.5 + HALF_LOG_2PI + torch.log(std)).sum(-1)
 
 
+@float32
+def bernoulli_log_prob(target: torch.Tensor, logits: torch.Tensor) -> torch.Tensor:
+    """log Bernoulli(target; sigmoid(logits)) elementwise, for soft targets in [0, 1] too (minus the
+    binary cross-entropy, as TF's Bernoulli): DreamerV2's discount head."""
+    return -F.binary_cross_entropy_with_logits(logits, target, reduction="none")
+
+
 def one_hot_sample(logits: torch.Tensor) -> torch.Tensor:
     """A one-hot sample per categorical over the last dim of logits (*B, K), with the straight-through
     gradient of its probabilities (sample + (p - stop_grad(p))), as the original's ``OneHotDist``."""

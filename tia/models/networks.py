@@ -7,6 +7,8 @@ fastest layout for CPU convolutions.
 
 from __future__ import annotations
 
+from typing import Callable
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -19,6 +21,16 @@ CONV_LAYOUTS = {
     64: ((4, 4, 4, 4), (5, 5, 6, 6), 32),
     32: ((3, 3, 3, 3), (3, 3, 3, 4), 8),
 }
+
+
+#: Activations by config name: V1's convolutions use ReLU, DreamerV2 uses ELU everywhere.
+ACTIVATIONS: dict[str, Callable[[torch.Tensor], torch.Tensor]] = {"relu": F.relu, "elu": F.elu}
+
+
+def _activation(name: str) -> Callable[[torch.Tensor], torch.Tensor]:
+    if name not in ACTIVATIONS:
+        raise ValueError(f"unknown activation '{name}'; valid choices: {', '.join(ACTIVATIONS)}")
+    return ACTIVATIONS[name]
 
 
 def _layout(image_size: int) -> tuple[tuple[int, ...], tuple[int, ...], int]:
@@ -54,10 +66,11 @@ def to_nhwc(images: torch.Tensor) -> torch.Tensor:
 
 
 class ConvEncoder(nn.Module):
-    """Four stride-2 valid convolutions with ReLU; channels d, 2d, 4d, 8d."""
+    """Four stride-2 valid convolutions with ReLU (or ``activation``); channels d, 2d, 4d, 8d."""
 
-    def __init__(self, depth: int, image_size: int, channels: int = 3):
+    def __init__(self, depth: int, image_size: int, channels: int = 3, activation: str = "relu"):
         super().__init__()
+        self.act = _activation(activation)
         kernels, _, out_units = _layout(image_size)
         widths = [channels] + [depth * 2**i for i in range(4)]
         self.convs = nn.ModuleList(nn.Conv2d(widths[i], widths[i + 1], k, stride=2) for i, k in enumerate(kernels))
@@ -68,7 +81,7 @@ class ConvEncoder(nn.Module):
         batch_shape = obs.shape[:-3]  # obs: (*B, H, W, C)
         x = to_nchw(obs.reshape(-1, *obs.shape[-3:]))
         for conv in self.convs:
-            x = F.relu(conv(x))
+            x = self.act(conv(x))
         return x.reshape(*batch_shape, self.out_dim)  # (*B, E)
 
 
@@ -77,10 +90,12 @@ class ConvDecoder(nn.Module):
 
     The output is the mean of a unit-variance Normal per pixel. A mask decoder (TIA) is the same
     network with twice the output channels: mean image followed by as many mask-feature maps.
+    Hidden layers use ReLU (or ``activation``).
     """
 
-    def __init__(self, feat_dim: int, depth: int, image_size: int, out_channels: int = 3):
+    def __init__(self, feat_dim: int, depth: int, image_size: int, out_channels: int = 3, activation: str = "relu"):
         super().__init__()
+        self.act = _activation(activation)
         _, kernels, in_units = _layout(image_size)
         self.in_dim = in_units * depth
         self.dense = nn.Linear(feat_dim, self.in_dim)
@@ -97,11 +112,11 @@ class ConvDecoder(nn.Module):
         first = self.deconvs[0]
         k = first.kernel_size[0]
         x = (x @ first.weight.reshape(self.in_dim, -1)).reshape(-1, first.out_channels, k, k)
-        x = F.relu(x + first.bias[None, :, None, None]).contiguous(memory_format=torch.channels_last)
+        x = self.act(x + first.bias[None, :, None, None]).contiguous(memory_format=torch.channels_last)
         for i, deconv in enumerate(self.deconvs[1:], start=1):
             x = deconv(x)
             if i < len(self.deconvs) - 1:
-                x = F.relu(x)
+                x = self.act(x)
         x = to_nhwc(x)
         return x.reshape(*batch_shape, *x.shape[1:])  # (*B, H, W, out_channels)
 
