@@ -9,7 +9,7 @@ def episode(length: int, seed: int) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(seed)
     return {"obs": rng.integers(0, 256, (length, 8, 8, 3), dtype=np.uint8),
             "action": rng.uniform(-1, 1, (length, 2)).astype(np.float32),
-            "reward": rng.uniform(0, 1, length).astype(np.float32)}
+            "reward": rng.uniform(0, 1, length).astype(np.float32), "discount": np.ones(length, np.float32)}
 
 
 def test_a_device_resident_replay_draws_the_same_batches(tmp_path):
@@ -44,3 +44,13 @@ def test_windows_never_end_at_the_last_entry_as_the_original(tmp_path):
     replay.add(episode(10, 0))
     starts = {start for _, start in replay.draw(2000, 4, np.random.default_rng(0))}
     assert starts == set(range(6))  # 0..5: the window 6..9 is never drawn
+
+
+def test_episodes_stored_without_discounts_restore_with_ones(tmp_path):
+    old = episode(10, 0)
+    del old["discount"]
+    Replay(tmp_path).add(old)  # as a learner before discounts wrote it
+    restored = Replay(tmp_path)
+    restored.restore(1)
+    np.testing.assert_array_equal(restored.episodes[0]["discount"], np.ones(10))
+    assert restored.sample(2, 4, np.random.default_rng(0))["discount"].shape == (2, 4)

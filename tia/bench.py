@@ -88,7 +88,8 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
     rng = np.random.default_rng(0)
     data = to_batch({"obs": rng.integers(0, 256, (batch_size, length, *obs_shape), dtype=np.uint8),
                      "action": rng.uniform(-1, 1, (batch_size, length, action_dim)).astype(np.float32),
-                     "reward": rng.uniform(0, 1, (batch_size, length)).astype(np.float32)}, torch.device(device))
+                     "reward": rng.uniform(0, 1, (batch_size, length)).astype(np.float32),
+                     "discount": np.ones((batch_size, length), np.float32)}, torch.device(device))
     wm = agent.world_model
     adversary_s = [0.0]
     if hasattr(wm, "fit_adversary"):  # time TIA's inner adversary steps inside the world-model part
@@ -166,7 +167,7 @@ def _train_step_time(agent, config, device: str, batch_size: int, length: int, o
             steps = length + 10
             replay.add({"obs": rng.integers(0, 256, (steps, *obs_shape), dtype=np.uint8),
                         "action": rng.uniform(-1, 1, (steps, agent.action_dim)).astype(np.float32),
-                        "reward": rng.uniform(0, 1, steps).astype(np.float32)})
+                        "reward": rng.uniform(0, 1, steps).astype(np.float32), "discount": np.ones(steps, np.float32)})
         sample = replay.sample_tensors if on_device else replay.sample
 
         def phase(updates: int) -> float:

@@ -1,7 +1,8 @@
 """Replay: training episodes stored on disk, one ``.npz`` per episode, sampled with a seeded generator.
 
-An episode of L agent steps holds L + 1 entries: the reset observation with action 0 and reward 0,
-then for each step the observation after it, the action that produced it and the reward received
+An episode of L agent steps holds L + 1 entries: the reset observation with action 0, reward 0 and
+discount 1, then for each step the observation after it, the action that produced it, the reward
+received and the discount: 0 if the episode terminated there (an Atari game over), else 1
 (reference section 1.2). Files are named ``<index>-<L+1>.npz`` with a zero-padded running index, so
 a resumed run can drop the episodes a crashed session wrote after its last checkpoint.
 """
@@ -48,7 +49,7 @@ class Replay:
                                f"({num_episodes} expected, found indices {indices[:5]}...)")
         for _, path in files[num_episodes:]:
             path.unlink()
-        self.episodes = [dict(np.load(path)) for _, path in files[:num_episodes]]
+        self.episodes = [_with_discount(dict(np.load(path))) for _, path in files[:num_episodes]]
         self.resident = [self._to_device(episode) for episode in self.episodes] if self.device else []
 
     def _to_device(self, episode: dict[str, np.ndarray]) -> dict[str, "torch.Tensor"]:
@@ -89,3 +90,9 @@ class Replay:
         windows = self.draw(batch_size, length, rng)
         return {key: torch.stack([self.resident[i][key][s:s + length] for i, s in windows])
                 for key in self.resident[0]}
+
+
+def _with_discount(episode: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Episodes written before discounts were stored come from envs that only truncate: all ones."""
+    episode.setdefault("discount", np.ones_like(episode["reward"]))
+    return episode

@@ -37,11 +37,11 @@ class AgentPolicy:
 def run_episode(env: gym.Env, policy: Policy, seed: int,
                 after_step: Callable[[], None] | None = None) -> dict[str, np.ndarray]:
     """One episode; returns it in replay layout (see :mod:`tia.replay`): obs (L+1, H, W, C) uint8,
-    action (L+1, A) and reward (L+1,) float32, entry 0 being the reset observation."""
+    action (L+1, A), reward (L+1,) and discount (L+1,) float32, entry 0 being the reset observation."""
     obs, _ = env.reset(seed=seed)
     policy.reset(env, seed)
     action_dim = env.action_space.shape[0]
-    observations, actions, rewards = [obs], [np.zeros(action_dim, np.float32)], [0.0]
+    observations, actions, rewards, discounts = [obs], [np.zeros(action_dim, np.float32)], [0.0], [1.0]
     done = False
     while not done:
         action = np.asarray(policy.act(obs), dtype=np.float32)
@@ -49,11 +49,12 @@ def run_episode(env: gym.Env, policy: Policy, seed: int,
         observations.append(obs)
         actions.append(action)
         rewards.append(reward)
+        discounts.append(0.0 if terminated else 1.0)  # a time limit (truncation) does not end the future
         done = terminated or truncated
         if after_step is not None:
             after_step()
     return {"obs": np.stack(observations), "action": np.stack(actions),
-            "reward": np.asarray(rewards, dtype=np.float32)}
+            "reward": np.asarray(rewards, dtype=np.float32), "discount": np.asarray(discounts, dtype=np.float32)}
 
 
 def episode_return(episode: dict[str, np.ndarray]) -> float:

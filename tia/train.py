@@ -114,7 +114,7 @@ def to_batch(arrays: dict[str, np.ndarray | torch.Tensor], device: torch.device 
         return torch.as_tensor(value, device=device)
 
     return Batch(obs=preprocess_obs(move(arrays["obs"]), device), action=move(arrays["action"]),
-                 reward=move(arrays["reward"]))
+                 reward=move(arrays["reward"]), discount=move(arrays["discount"]))
 
 
 def check_run_dir(run_dir: Path, config: Config) -> None:

@@ -17,7 +17,8 @@ def random_batch(batch: int = 3, length: int = 6, action_dim: int = 2, seed: int
     rng = np.random.default_rng(seed)
     return to_batch({"obs": rng.integers(0, 256, (batch, length, 32, 32, 3), dtype=np.uint8),
                      "action": rng.uniform(-1, 1, (batch, length, action_dim)).astype(np.float32),
-                     "reward": rng.uniform(0, 1, (batch, length)).astype(np.float32)}, "cpu")
+                     "reward": rng.uniform(0, 1, (batch, length)).astype(np.float32),
+                     "discount": np.ones((batch, length), np.float32)}, "cpu")
 
 
 def grads(module: torch.nn.Module) -> dict[str, torch.Tensor]:

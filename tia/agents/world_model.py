@@ -23,12 +23,14 @@ REWARD_LAYERS = 2
 
 
 class Batch(NamedTuple):
-    """Training sequences. Index t holds (o_t, a_{t-1}, r_t): the action stored with an observation
-    is the one that led into it (reference section 1.2)."""
+    """Training sequences. Index t holds (o_t, a_{t-1}, r_t, d_t): the action stored with an
+    observation is the one that led into it (reference section 1.2); d_t is 0 where the episode
+    terminated, else 1 (DreamerV2's discount target)."""
 
     obs: torch.Tensor  # (B, T, H, W, C) float in [-0.5, 0.5]
     action: torch.Tensor  # (B, T, A)
     reward: torch.Tensor  # (B, T)
+    discount: torch.Tensor  # (B, T)
 
 
 @contextlib.contextmanager
