@@ -286,3 +286,13 @@ def test_killed_with_sigkill_and_rerun_equals_uninterrupted(tmp_path):
     assert subprocess.run(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode == 0
     assert deterministic(read_metrics(tmp_path / "full")) == deterministic(read_metrics(run))
     assert not list(run.rglob("*.tmp"))
+
+
+def test_the_update_rate_counts_the_phase_in_progress():
+    from tia.train import SessionClock
+
+    clock = SessionClock(env_steps_at_start=0)
+    clock.updates = 20  # the first phase, 20 updates into it after 4 s; none has ended yet
+    assert clock.updates_per_s(running=4.0) == 5.0
+    clock.update_seconds, clock.updates = 4.0, 30  # it ended; 10 updates into the next after 1 s
+    assert clock.updates_per_s(running=1.0) == 6.0 and clock.updates_per_s() == 7.5

@@ -85,9 +85,10 @@ class SessionClock:
         """Seconds the run has spent in train() over all its sessions, up to now."""
         return loop.wall_time + time.perf_counter() - self.accounted_until
 
-    def updates_per_s(self) -> float:
-        """Updates per second of update time in this session."""
-        return self.updates / max(self.update_seconds, 1e-9)
+    def updates_per_s(self, running: float = 0.0) -> float:
+        """Updates per second of update time in this session; ``running`` is the time so far of a
+        training phase in progress, whose updates are counted but whose time is added at its end."""
+        return self.updates / max(self.update_seconds + running, 1e-9)
 
     def throughput(self, env_steps: int) -> dict[str, float]:
         """This session's rates: updates per second of update time, env steps per second of wall time."""
@@ -221,7 +222,7 @@ class Trainer:
             loop.updates += 1
             self.clock.updates += 1
             if loop.updates % 10 == 0:
-                self.progress.update(loop, self.clock)
+                self.progress.update(loop, self.clock, time.perf_counter() - start)
         if sums:
             values = torch.stack(list(sums.values())).tolist()  # the phase's one wait for the device
             bad = [key for key, value in zip(sums, values) if not math.isfinite(value)]
@@ -337,12 +338,13 @@ class _Progress:
         self.bar = tqdm(total=total, initial=initial, unit="step", unit_scale=True, disable=not enabled,
                         dynamic_ncols=True, desc="env steps", file=sys.stderr, mininterval=1.0)
 
-    def update(self, loop: LoopState, clock: SessionClock) -> None:
+    def update(self, loop: LoopState, clock: SessionClock, phase_seconds: float = 0.0) -> None:
+        """Redraw; ``phase_seconds``: the time so far of the training phase in progress."""
         if self.bar.disable:
             return
         self.bar.n = loop.env_steps
         last = loop.last_eval_return
-        self.bar.set_postfix_str(f"updates {loop.updates} ({clock.updates_per_s():.1f}/s) eval "
+        self.bar.set_postfix_str(f"updates {loop.updates} ({clock.updates_per_s(phase_seconds):.1f}/s) eval "
                                  f"{'-' if last is None else f'{last:.1f}'}")
 
     def close(self) -> None:
