@@ -108,6 +108,32 @@ class InverseMethod:
     inverse_target: Literal["original", "corrected"]
 
 
+@dataclass(kw_only=True)
+class DreamerV2Method:
+    """DreamerV2 (Atari; reference section 5): discrete latents, KL balancing, a discount head."""
+
+    name: Literal["dreamerv2"] = "dreamerv2"
+    kl_balance: float  # weight of the KL term that trains the prior (0.8); the posterior's term gets 1 - it
+    # original: the TIA code's KL(prior || post) in both terms; paper: the DreamerV2 paper's KL(post || prior)
+    kl_direction: Literal["original", "paper"]
+    kl_free: float  # free nats of each balanced KL term (0: none)
+    discount_scale: float  # weight of the discount log-likelihood (5)
+    reward_transform: Literal["tanh", "none"]  # the reward heads' target: tanh(r) (the original's clip_rewards) or r
+
+
+@dataclass(kw_only=True)
+class TIAV2Method(DreamerV2Method):
+    """TIA on DreamerV2: a distractor model as large as the task model's RSSM, a joint decoder, and
+    two adversaries (reward and discount) fitted on the distractor features."""
+
+    name: Literal["tia_v2"] = "tia_v2"  # type: ignore[assignment]
+    lambda_radv: float  # weight of the adversarial reward term in J_S (disen_reward_scale, 2000)
+    lambda_discount_adv: float  # weight of the adversarial discount term in J_S (disen_discount_scale, 2000)
+    lambda_os: float  # weight of the distractor-only reconstruction (disen_only_scale, 1.0)
+    adversary_iters: int  # inner Adam steps of each adversary per update (num_reward_opt_iters, 20)
+    adversary_lr: float  # learning rate of both adversaries (the model's, 2e-4)
+
+
 # ---- networks, learning, budget ------------------------------------------------------------------
 @dataclass(kw_only=True)
 class ModelConfig:

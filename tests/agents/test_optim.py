@@ -25,3 +25,25 @@ def test_groups_may_not_share_parameters():
     layer = nn.Linear(3, 2)
     with pytest.raises(ValueError, match="optimiser group 'b' shares parameters with an earlier group"):
         Optimizers([OptimGroup("a", [layer], 1e-3), OptimGroup("b", [layer], 1e-3)], eps=1e-7, clip=100.0)
+
+
+def test_a_sharing_group_steps_shared_parameters_again_from_the_raw_gradient_with_its_own_state():
+    torch.manual_seed(0)
+    shared, own = nn.Linear(3, 2), nn.Linear(3, 2)
+    groups = [OptimGroup("task", [shared], 1e-2), OptimGroup("distractor", [own, shared], 1e-2, shares=True)]
+    optimizers = Optimizers(groups, eps=1e-5, clip=1e-3)  # a clip small enough to scale every gradient
+    (shared(torch.randn(4, 3)).sum() + own(torch.randn(4, 3)).sum()).backward()
+    raw = {id(p): p.grad.clone() for p in [*shared.parameters(), *own.parameters()]}
+
+    def clipped(module_params):  # each group clips its own raw gradients to the global norm 1e-3
+        norm = torch.cat([raw[id(p)].flatten() for p in module_params]).norm()
+        return {id(p): raw[id(p)] * 1e-3 / norm for p in module_params}
+
+    task, distractor = clipped(list(shared.parameters())), clipped([*own.parameters(), *shared.parameters()])
+    optimizers.step("task")
+    optimizers.step("distractor")
+    for p in shared.parameters():  # two Adam states, each with the first moment of its own clipped gradient
+        torch.testing.assert_close(optimizers.adams["task"].state[p]["exp_avg"], 0.1 * task[id(p)])
+        torch.testing.assert_close(optimizers.adams["distractor"].state[p]["exp_avg"], 0.1 * distractor[id(p)])
+    optimizers.zero_grad()
+    assert not optimizers._raw_grads  # a new update starts from new gradients

@@ -15,6 +15,10 @@ class OptimGroup:
     name: str
     modules: list[nn.Module]
     lr: float
+    # May hold parameters an earlier group holds too: each group then steps them with its own Adam
+    # state from the same raw gradient (DreamerV2 TIA's joint decoder, in the task and the distractor
+    # optimisers as the original). Off, sharing is refused: it would usually be a mistake.
+    shares: bool = False
 
     def parameters(self) -> list[nn.Parameter]:
         return [p for module in self.modules for p in module.parameters()]
@@ -35,15 +39,20 @@ class Optimizers:
         self.adams = {g.name: torch.optim.Adam(self.params[g.name], lr=g.lr, betas=(0.9, 0.999), eps=eps,
                                                fused=fused) for g in groups}
         seen: set[int] = set()
-        for name, params in self.params.items():
-            shared = seen & {id(p) for p in params}
-            if shared:
-                raise ValueError(f"optimiser group '{name}' shares parameters with an earlier group")
-            seen |= {id(p) for p in params}
+        self.shared: set[int] = set()  # ids of parameters in more than one group
+        for group in groups:
+            ids = {id(p) for p in self.params[group.name]}
+            if seen & ids and not group.shares:
+                raise ValueError(f"optimiser group '{group.name}' shares parameters with an earlier group")
+            self.shared |= seen & ids
+            seen |= ids
+        self._raw_grads: dict[int, torch.Tensor] = {}  # of shared parameters, before any group clipped them
 
     def zero_grad(self, name: str | None = None) -> None:
         for group in [name] if name else self.adams:
             self.adams[group].zero_grad(set_to_none=True)
+            for p in self.params[group]:
+                self._raw_grads.pop(id(p), None)
 
     def step(self, name: str) -> torch.Tensor:
         """Clip the group's gradients to the global norm and take one Adam step; returns the pre-clip
@@ -51,6 +60,9 @@ class Optimizers:
         params = [p for p in self.params[name] if p.grad is not None]
         if not params:
             return torch.zeros((), device=self.params[name][0].device)
+        for p in params:
+            if id(p) in self.shared:  # clipping scales in place: every group starts from the raw gradient
+                p.grad.copy_(self._raw_grads.setdefault(id(p), p.grad.clone()))
         norm = torch.nn.utils.clip_grad_norm_(params, self.clip)
         if self.weight_decay:
             with torch.no_grad():

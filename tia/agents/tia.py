@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import torch
 from torch import nn
@@ -17,16 +17,30 @@ from tia.models.rssm import State
 from tia.models.sizes import Sizes, distractor_sizes, task_sizes
 
 
+def fit_head(nll: Callable[[torch.Tensor], torch.Tensor], feat: torch.Tensor, group: str, iters: int,
+             optimizers: Optimizers) -> tuple[torch.Tensor, torch.Tensor]:
+    """An adversary's inner fit: ``iters`` warm-started Adam steps of optimiser ``group`` on
+    ``nll(feat)`` of the current batch, features detached; returns (its NLL after them, last grad norm)."""
+    feat = feat.detach()
+    grad_norm = torch.zeros((), device=feat.device)
+    for _ in range(iters):
+        optimizers.zero_grad(group)
+        nll(feat).backward()
+        grad_norm = optimizers.step(group)
+    with torch.no_grad():
+        return nll(feat), grad_norm
+
+
 class JointDecoder(nn.Module):
     """Two mask decoders (task, distractor); their mask-feature maps, concatenated, go through a 1x1
     conv and a sigmoid to one mask m that mixes the two mean images: m * task + (1 - m) * distractor."""
 
     def __init__(self, task_feat: int, task_depth: int, distractor_feat: int, distractor_depth: int,
-                 image_size: int, channels: int):
+                 image_size: int, channels: int, activation: str = "relu"):
         super().__init__()
         self.channels = channels
-        self.task_decoder = ConvDecoder(task_feat, task_depth, image_size, 2 * channels)
-        self.distractor_decoder = ConvDecoder(distractor_feat, distractor_depth, image_size, 2 * channels)
+        self.task_decoder = ConvDecoder(task_feat, task_depth, image_size, 2 * channels, activation)
+        self.distractor_decoder = ConvDecoder(distractor_feat, distractor_depth, image_size, 2 * channels, activation)
         self.mask_conv = keras_init_(nn.Linear(2 * channels, 1))  # a 1x1 conv on (..., H, W, 2C)
 
     def forward(self, feat: torch.Tensor, distractor_feat: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -79,15 +93,9 @@ class TIAWorldModel(WorldModel):
         return -unit_normal_log_prob(reward, self.adversary(distractor_feat).squeeze(-1), 0).mean()
 
     def fit_adversary(self, distractor_feat: torch.Tensor, reward: torch.Tensor, optimizers: Optimizers) -> dict:
-        """The original's "max over q": warm-started Adam steps on the current batch, features detached."""
-        distractor_feat = distractor_feat.detach()
-        grad_norm = torch.zeros((), device=distractor_feat.device)
-        for _ in range(self.method.adversary_iters):
-            optimizers.zero_grad("adversary")
-            self._adversary_nll(distractor_feat, reward).backward()
-            grad_norm = optimizers.step("adversary")
-        with torch.no_grad():
-            nll = self._adversary_nll(distractor_feat, reward)
+        """The original's "max over q" (see :func:`fit_head`)."""
+        nll, grad_norm = fit_head(lambda feat: self._adversary_nll(feat, reward), distractor_feat, "adversary",
+                                  self.method.adversary_iters, optimizers)
         return {"adversary_reward_loss": nll, "adversary_grad_norm": grad_norm}
 
     def losses(self, batch: Batch, optimizers: Optimizers) -> dict[str, Any]:

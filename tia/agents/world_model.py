@@ -13,7 +13,7 @@ from tia.config import AgentConfig
 from tia.models import HALF_LOG_2PI
 from tia.models.distributions import diag_gaussian_entropy, unit_normal_log_prob
 from tia.models.networks import MLP, ConvEncoder
-from tia.models.rssm import RSSM, State
+from tia.models.rssm import RSSM, DiscreteRSSM, State
 
 if TYPE_CHECKING:
     from tia.config import Config
@@ -47,12 +47,17 @@ def frozen(*modules: nn.Module) -> Iterator[None]:
 
 
 class LatentModel(nn.Module):
-    """Conv encoder + RSSM: one "model" of the paper (Dreamer has one, TIA two)."""
+    """Conv encoder + RSSM: one "model" of the paper (Dreamer has one, TIA two). With ``classes`` the
+    RSSM is DreamerV2's discrete one (``stoch`` categoricals of ``classes`` classes)."""
 
-    def __init__(self, depth: int, deter: int, stoch: int, image_size: int, channels: int, action_dim: int):
+    def __init__(self, depth: int, deter: int, stoch: int, image_size: int, channels: int, action_dim: int,
+                 classes: int = 0, activation: str = "relu"):
         super().__init__()
-        self.encoder = ConvEncoder(depth, image_size, channels)
-        self.rssm = RSSM(stoch, deter, deter, action_dim, self.encoder.out_dim)
+        self.encoder = ConvEncoder(depth, image_size, channels, activation)
+        if classes:
+            self.rssm: RSSM = DiscreteRSSM(stoch, classes, deter, deter, action_dim, self.encoder.out_dim)
+        else:
+            self.rssm = RSSM(stoch, deter, deter, action_dim, self.encoder.out_dim)
 
     @property
     def feat_size(self) -> int:
