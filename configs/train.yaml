@@ -1,12 +1,14 @@
 # One run of the learner. Pick presets and override any key on the command line:
 #   python -m tia.train method=tia env=manyworld env.distractors=2 budget=smoke seed=0 run_dir=runs/x
 # Every key is documented in tia/config.py (the dataclass of the same name).
+# This file's own values come first so that a preset may change them: the DreamerV2 methods set
+# their learning hyper-parameters under agent: (configs/method/dreamerv2.yaml).
 defaults:
+  - _self_
   - method: dreamer
   - env: manyworld
   - model: ${env}_${method}   # model sizes depend on the env family and the method
   - budget: paper
-  - _self_
 
 seed: 0
 run_dir: null
@@ -20,7 +22,8 @@ cuda:
   fused_adam: true
   replay_on_device: true
 
-# Learning hyper-parameters shared by every method: the original dmc config (reference section 1.11).
+# Learning hyper-parameters shared by every method: the original dmc config (reference section 1.11);
+# the DreamerV2 methods replace some (their presets) and do not read the V1 actor's.
 agent:
   model_lr: 6.0e-4
   actor_lr: 8.0e-5

@@ -28,3 +28,12 @@ def test_the_mini_preset_measures_the_miniature_experiments_settings():
     assert PRESETS["mini"]["experiment"] == "mini_manyworld"
     assert (config.budget.batch_size, config.budget.batch_length) == (16, 32)
     assert (config.model.width, config.agent.imagine_starts, config.agent.free_nats) == (0.5, 64, 1.0)
+
+
+def test_bench_measures_the_v2_methods_at_the_atari_size_and_skips_what_has_no_preset(capsys):
+    assert main(["--sizes", "atari", "--methods", "dreamer,tia_v2", "--batch", "2x8", "--repeats", "1",
+                 "--sections", "learner", "--devices", "cpu", "--threads", "1"]) == 0
+    captured = capsys.readouterr()
+    assert "skipping dreamer at the atari size: no model preset" in captured.err
+    row = next(line for line in captured.out.splitlines() if line.startswith("tia_v2 "))
+    assert "| 30,906,908 " in row and "| 0% " not in row.split("|")[8]  # the adversaries' share is measured

@@ -54,3 +54,21 @@ def test_episodes_stored_without_discounts_restore_with_ones(tmp_path):
     restored.restore(1)
     np.testing.assert_array_equal(restored.episodes[0]["discount"], np.ones(10))
     assert restored.sample(2, 4, np.random.default_rng(0))["discount"].shape == (2, 4)
+
+
+def test_dreamerv2_windows_skip_short_episodes_reach_the_end_and_can_oversample_it(tmp_path):
+    lengths = {"dreamerv2": [], "dreamerv2_ends": []}
+    for windows in lengths:
+        replay = Replay(tmp_path / windows, windows=windows)
+        replay.add(episode(3, 0))  # shorter than a window: never drawn
+        replay.add(episode(10, 1))
+        starts = [start for index, start in replay.draw(4000, 4, np.random.default_rng(0)) if index == 1]
+        assert len(starts) == 4000 and set(starts) == set(range(7))  # the last window (start 6) included
+        lengths[windows] = np.bincount(starts)
+    uniform, ends = lengths["dreamerv2"], lengths["dreamerv2_ends"]
+    assert uniform.max() < 1.2 * uniform.min()  # every start alike
+    assert ends[6] > 3 * ends[0]  # starts 6..9 of [0, 10) all become 6
+    with pytest.raises(RuntimeError, match="no episode in the replay is as long as a training window .20 entries"):
+        replay.draw(1, 20, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="unknown windows 'random'; valid choices: dreamer, dreamerv2, dreamerv2_ends"):
+        Replay(tmp_path / "x", windows="random")

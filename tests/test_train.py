@@ -64,8 +64,8 @@ def test_logged_update_means_equal_summing_every_update_as_python_floats(tmp_pat
     updates, logged = [], []
     real_update, real_log = Agent.update, Trainer.log
 
-    def update(self, batch):
-        metrics = real_update(self, batch)
+    def update(self, batch, env_steps):
+        metrics = real_update(self, batch, env_steps)
         updates.append(metrics)
         return metrics
 
@@ -95,26 +95,34 @@ def test_finished_run_is_not_trained_again(tmp_path):
     assert (run / "metrics.jsonl").stat().st_mtime_ns == stamp
 
 
-def test_same_seed_same_metrics(tmp_path):
-    train(tiny_config(), tmp_path / "a", progress=False)
-    train(tiny_config(), tmp_path / "b", progress=False)
+#: Tiny runs of each method: V1 on ManyWorld, V2 on Atari Pong (100-agent-step episodes, a narrow model).
+V2_TINY = ["env=atari", "env.game=pong", "env.time_limit=400", "budget.steps=1200", "model.width=0.125"]
+LEARNERS = {"dreamer": [], "tia": ["method=tia"], "dreamerv2": ["method=dreamerv2", *V2_TINY],
+            "tia_v2": ["method=tia_v2", *V2_TINY]}
+
+
+@pytest.mark.parametrize("learner", ["dreamer", "dreamerv2"])
+def test_same_seed_same_metrics(tmp_path, learner):
+    train(tiny_config(*LEARNERS[learner]), tmp_path / "a", progress=False)
+    train(tiny_config(*LEARNERS[learner]), tmp_path / "b", progress=False)
     assert deterministic(read_metrics(tmp_path / "a")) == deterministic(read_metrics(tmp_path / "b"))
-    train(tiny_config("seed=1"), tmp_path / "c", progress=False)
+    train(tiny_config(*LEARNERS[learner], "seed=1"), tmp_path / "c", progress=False)
     assert deterministic(read_metrics(tmp_path / "a")) != deterministic(read_metrics(tmp_path / "c"))
 
 
-def test_interrupted_and_resumed_equals_uninterrupted(tmp_path):
-    train(tiny_config("method=tia"), tmp_path / "full", progress=False)
+@pytest.mark.parametrize("learner", ["tia", "dreamerv2", "tia_v2"])
+def test_interrupted_and_resumed_equals_uninterrupted(tmp_path, learner):
+    config = tiny_config(*LEARNERS[learner])
+    train(config, tmp_path / "full", progress=False)
     calls = {"n": 0}
 
     def stop_after_two_episodes():
         calls["n"] += 1
         return calls["n"] > 2
 
-    assert not train(tiny_config("method=tia"), tmp_path / "resumed", progress=False,
-                     should_stop=stop_after_two_episodes)
+    assert not train(config, tmp_path / "resumed", progress=False, should_stop=stop_after_two_episodes)
     assert not (tmp_path / "resumed" / "DONE").exists()
-    assert train(tiny_config("method=tia"), tmp_path / "resumed", progress=False)
+    assert train(config, tmp_path / "resumed", progress=False)
     assert deterministic(read_metrics(tmp_path / "full")) == deterministic(read_metrics(tmp_path / "resumed"))
     sessions = json.loads((tmp_path / "resumed" / "provenance.json").read_text())["sessions"]
     assert [s["finished"] for s in sessions] == [False, True]
@@ -261,7 +269,8 @@ def test_hydra_habits_are_supported_or_refused_with_what_to_do(tmp_path, capsys)
 
 def test_cli_reports_bad_keys_and_values_before_any_work(tmp_path, capsys):
     assert main(["method=dreamr", f"run_dir={tmp_path / 'x'}"]) == 2
-    assert "unknown method preset 'dreamr'; valid choices: dreamer, inverse, tia" in capsys.readouterr().err
+    valid = "dreamer, dreamerv2, inverse, tia, tia_v2"
+    assert f"unknown method preset 'dreamr'; valid choices: {valid}" in capsys.readouterr().err
     assert main(["budget.stepz=3", f"run_dir={tmp_path / 'x'}"]) == 2
     assert "unknown config key 'budget.stepz'" in capsys.readouterr().err
     assert main(["budget=smoke"]) == 2

@@ -29,6 +29,7 @@ from typing import Any
 SIZES = {
     "manyworld": ([], (32, 32, 3), 2),
     "dmc": (["env.image_size=64", "env.time_limit=1000", "env.action_repeat=2"], (64, 64, 3), 6),
+    "atari": (["env=atari", "budget=atari"], (64, 64, 1), 18),
 }
 #: Presets: the experiment whose settings (budget, overrides) a preset measures, and its size and threads.
 PRESETS = {"mini": {"experiment": "mini_manyworld", "size": "manyworld", "threads": 1}}
@@ -92,18 +93,18 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
                      "discount": np.ones((batch_size, length), np.float32)}, torch.device(device))
     wm = agent.world_model
     adversary_s = [0.0]
-    if hasattr(wm, "fit_adversary"):  # time TIA's inner adversary steps inside the world-model part
-        fit_adversary = wm.fit_adversary
+    if hasattr(wm, "fit_adversaries"):  # time TIA's inner adversary steps inside the world-model part
+        fit_adversaries = wm.fit_adversaries
 
-        def timed_fit_adversary(*args):
+        def timed_fit_adversaries(*args):
             _sync(device)
             start = time.perf_counter()
-            out = fit_adversary(*args)
+            out = fit_adversaries(*args)
             _sync(device)
             adversary_s[0] += time.perf_counter() - start
             return out
 
-        wm.fit_adversary = timed_fit_adversary
+        wm.fit_adversaries = timed_fit_adversaries
 
     def update() -> tuple[float, float, float, float]:
         """Seconds of (world model without the adversary, adversary, imagination, optimiser steps)."""
@@ -114,10 +115,10 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
         post, _ = wm.compute_gradients(data, agent.optimizers)
         _sync(device)
         t1 = time.perf_counter()
-        start = post.map(lambda x: x.reshape(-1, x.shape[-1]))
+        start = agent.behavior.start_states(post)
         if config.agent.imagine_starts:
             start = start.map(lambda x: x[:config.agent.imagine_starts])
-        agent.behavior.compute_gradients(wm.task.rssm, wm.reward, start, wm)
+        agent.behavior.compute_gradients(wm, start, 0)
         _sync(device)
         t2 = time.perf_counter()
         agent.apply_gradients()
@@ -280,7 +281,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--preset", default=None, choices=sorted(PRESETS),
                         help="an experiment's exact settings: mini = mini_manyworld (ManyWorld size, its budget's "
                              "batch, its overrides, 1 thread); --sizes, --batch and --threads are then not used")
-    parser.add_argument("--methods", default="dreamer,tia", help="comma-separated: dreamer, tia, inverse")
+    parser.add_argument("--methods", default="dreamer,tia",
+                        help="comma-separated: dreamer, tia, inverse (ManyWorld and DMC sizes), dreamerv2, tia_v2 "
+                             "(Atari size); a method without a preset at a size is skipped there")
     parser.add_argument("--sizes", default="manyworld,dmc", help=f"comma-separated: {', '.join(SIZES)}")
     parser.add_argument("--devices", default="auto", help="cpu, cuda, or auto (cpu, plus cuda if present)")
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
@@ -292,7 +295,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env-agent-steps", type=int, default=300, help="timed steps per DMC env")
     args = parser.parse_args(argv)
     methods, sizes = args.methods.split(","), args.sizes.split(",")
-    for name, valid in (("method", ("dreamer", "tia", "inverse")), ("size", tuple(SIZES))):
+    from tia.config import METHODS, config_dir
+
+    for name, valid in (("method", tuple(METHODS)), ("size", tuple(SIZES))):
         bad = [x for x in (methods if name == "method" else sizes) if x not in valid]
         if bad:
             parser.error(f"unknown {name} '{bad[0]}'; valid choices: {', '.join(valid)}")
@@ -314,6 +319,9 @@ def main(argv: list[str] | None = None) -> int:
         for device in devices:
             for size in sizes:
                 for method in methods:
+                    if not (config_dir() / "model" / f"{size}_{method}.yaml").is_file():
+                        print(f"skipping {method} at the {size} size: no model preset", file=sys.stderr)
+                        continue
                     print(f"measuring {method} at the {size} size on {device} ...", file=sys.stderr, flush=True)
                     results.append(run_isolated(method=method, size=size, device=device, threads=args.threads,
                                                 batch=batch, repeats=args.repeats, env_steps=args.env_steps,

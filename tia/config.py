@@ -110,15 +110,31 @@ class InverseMethod:
 
 @dataclass(kw_only=True)
 class DreamerV2Method:
-    """DreamerV2 (Atari; reference section 5): discrete latents, KL balancing, a discount head."""
+    """DreamerV2 (Atari; reference section 5): discrete latents, KL balancing, a discount head, and its
+    own behaviour learner (one-hot actor, mixed dynamics/REINFORCE gradients, a slow value target).
+    Of the ``agent`` keys it reads the learning rates, Adam epsilon, clip, kl_scale, horizon,
+    discount, disclam and imagine_starts; the V1 actor's keys (free_nats, expl_amount, action_*,
+    eval_samples) do not apply."""
 
     name: Literal["dreamerv2"] = "dreamerv2"
+    classes: int  # classes of each categorical latent (32); model.stoch counts the latents (32)
     kl_balance: float  # weight of the KL term that trains the prior (0.8); the posterior's term gets 1 - it
     # original: the TIA code's KL(prior || post) in both terms; paper: the DreamerV2 paper's KL(post || prior)
     kl_direction: Literal["original", "paper"]
     kl_free: float  # free nats of each balanced KL term (0: none)
     discount_scale: float  # weight of the discount log-likelihood (5)
     reward_transform: Literal["tanh", "none"]  # the reward heads' target: tanh(r) (the original's clip_rewards) or r
+    weight_decay: float  # decoupled: every parameter times (1 - weight_decay) before each Adam step (1e-6)
+    # Linear schedules from start to end over schedule_env_steps env steps (the original: 2.5e6 agent steps).
+    actor_entropy_start: float  # weight of the actor's entropy bonus (3e-3 -> 3e-4)
+    actor_entropy_end: float
+    imag_gradient_mix_start: float  # weight of the dynamics gradient; REINFORCE gets 1 - it (0.1 -> 0)
+    imag_gradient_mix_end: float
+    schedule_env_steps: int
+    slow_target_every: int  # updates between hard copies of the value into its slow target (100)
+    train_noise: float  # epsilon of the uniform action mixed into the actor's sample while collecting (0)
+    eval_noise: float  # epsilon mixed into the greedy action while evaluating (0.001)
+    oversample_ends: bool  # training windows that end at an episode's end drawn more often (the original: true)
 
 
 @dataclass(kw_only=True)
@@ -166,6 +182,7 @@ class MethodEntry:
     label: str  # its name in tables and figures
     colour: str  # its matplotlib colour in figures
     model_keys: tuple[str, ...] = ()  # ModelConfig keys only this method reads: required here, refused elsewhere
+    behavior: str = "tia.agents.behavior:Behavior"  # "module:Class" of its behaviour learner (actor and value)
 
 
 @dataclass(frozen=True)
@@ -177,19 +194,24 @@ class EnvEntry:
     entry_point: str  # "module:Class" of its gym.Env
     check: str  # "module:function" raising ConfigError on values the env cannot build (tasks, videos...)
     seeded: bool  # whether construction takes the run seed (e.g. to choose background videos)
+    budget: str = "paper"  # the budget preset of the paper's schedule for this env
 
 
 METHODS: dict[str, MethodEntry] = {
     "dreamer": MethodEntry(DreamerMethod, "tia.agents.dreamer:DreamerWorldModel", "Dreamer", "tab:blue"),
     "tia": MethodEntry(TIAMethod, "tia.agents.tia:TIAWorldModel", "TIA", "tab:red", DISTRACTOR_SIZE_KEYS),
     "inverse": MethodEntry(InverseMethod, "tia.agents.inverse:InverseWorldModel", "Dreamer-Inverse", "tab:green"),
+    "dreamerv2": MethodEntry(DreamerV2Method, "tia.agents.dreamerv2:DreamerV2WorldModel", "DreamerV2", "tab:purple",
+                             behavior="tia.agents.behavior:BehaviorV2"),
+    "tia_v2": MethodEntry(TIAV2Method, "tia.agents.tia_v2:TIAV2WorldModel", "TIA (V2)", "tab:orange",
+                          DISTRACTOR_SIZE_KEYS, "tia.agents.behavior:BehaviorV2"),
 }
 ENVS: dict[str, EnvEntry] = {
     "manyworld": EnvEntry(ManyWorldConfig, "tia/ManyWorld-v0", "tia.envs.manyworld:ManyWorldEnv",
                           "tia.envs.manyworld:check_config", seeded=False),
     "dmc": EnvEntry(DMCConfig, "tia/DMC-v0", "tia.envs.dmc:DMCEnv", "tia.envs.dmc:check_config", seeded=True),
     "atari": EnvEntry(AtariConfig, "tia/Atari-v0", "tia.envs.atari:AtariEnv", "tia.envs.atari:check_config",
-                      seeded=False),
+                      seeded=False, budget="atari"),
 }
 # The config sections a run may hold, as the registry lists them.
 MethodConfig = Union[tuple(entry.config for entry in METHODS.values())]  # type: ignore[valid-type]
@@ -393,7 +415,8 @@ def _check_consistency(config: Config) -> None:
                           f"({episode_agent_steps + 1} stored agent steps)")
     if budget.prefill < config.env.time_limit:
         raise ConfigError(f"'budget.prefill' ({budget.prefill}) must cover at least one episode "
-                          f"(env.time_limit = {config.env.time_limit})")
+                          f"(env.time_limit = {config.env.time_limit}); the paper's schedule for env "
+                          f"{config.env.name} is budget={ENVS[config.env.name].budget}")
     if config.device not in ("cpu", "cuda", "auto") and not config.device.startswith("cuda:"):
         raise ConfigError(f"invalid value {config.device!r} for 'device'; valid choices: cpu, cuda, cuda:N, auto")
     entry = METHODS[config.method.name]

@@ -24,12 +24,24 @@ from tia.rundir import atomic_write_bytes
 EPISODE_FILE = re.compile(r"^(\d{6})-(\d+)\.npz$")
 
 
+#: How training windows are drawn from an episode of L entries, after the episode is drawn uniformly:
+#: dreamer: start uniform in [0, L - length), as the original V1 sampler, which never draws the window
+#: ending at the last entry; dreamerv2: episodes shorter than a window are skipped, start uniform in
+#: [0, L - length]; dreamerv2_ends: the same, start min(uniform [0, L), L - length), so windows
+#: ending at the episode's end come more often (the original's oversample_ends).
+WINDOWS = ("dreamer", "dreamerv2", "dreamerv2_ends")
+
+
 class Replay:
     """Episodes on disk and in memory. With ``device`` (a CUDA device, ``cuda.replay_on_device``)
     every episode is also kept in that device's memory and :meth:`sample_tensors` gathers batches
-    there: the same generator draws as :meth:`sample`, so the same batches, without a host copy."""
+    there: the same generator draws as :meth:`sample`, so the same batches, without a host copy.
+    ``windows`` is one of :data:`WINDOWS`."""
 
-    def __init__(self, directory: str | Path, device: "torch.device | None" = None):
+    def __init__(self, directory: str | Path, device: "torch.device | None" = None, windows: str = "dreamer"):
+        if windows not in WINDOWS:
+            raise ValueError(f"unknown windows '{windows}'; valid choices: {', '.join(WINDOWS)}")
+        self.windows = windows
         self.directory = Path(directory)
         self.directory.mkdir(parents=True, exist_ok=True)
         self.episodes: list[dict[str, np.ndarray]] = []
@@ -68,14 +80,27 @@ class Replay:
 
     def draw(self, batch_size: int, length: int, rng: np.random.Generator) -> list[tuple[int, int]]:
         """(episode, start) of ``batch_size`` windows of ``length`` entries: an episode uniformly, then a
-        start uniformly in [0, len - length), as the original (whose sampler never draws the window
-        ending at the last entry)."""
+        start as :data:`WINDOWS` says for this replay's ``windows``."""
         if not self.episodes:
             raise RuntimeError("replay is empty")
+        if self.windows == "dreamer":
+            windows = []
+            for _ in range(batch_size):
+                index = int(rng.integers(len(self.episodes)))
+                windows.append((index, int(rng.integers(0, max(len(self.episodes[index]["reward"]) - length, 1)))))
+            return windows
+        eligible = [i for i, episode in enumerate(self.episodes) if len(episode["reward"]) >= length]
+        if not eligible:
+            raise RuntimeError(f"no episode in the replay is as long as a training window ({length} entries)")
         windows = []
         for _ in range(batch_size):
-            index = int(rng.integers(len(self.episodes)))
-            windows.append((index, int(rng.integers(0, max(len(self.episodes[index]["reward"]) - length, 1)))))
+            index = eligible[int(rng.integers(len(eligible)))]
+            total = len(self.episodes[index]["reward"])
+            if self.windows == "dreamerv2_ends":
+                start = min(int(rng.integers(0, total)), total - length)
+            else:
+                start = int(rng.integers(0, total - length + 1))
+            windows.append((index, start))
         return windows
 
     def sample(self, batch_size: int, length: int, rng: np.random.Generator) -> dict[str, np.ndarray]:

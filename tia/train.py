@@ -26,8 +26,8 @@ import yaml
 
 from tia.agents.agent import Agent, preprocess_obs
 from tia.agents.world_model import Batch
-from tia.config import (Config, ConfigError, first_difference, from_dict, hydra_flags, identity, load, next_threshold,
-                        to_dict)
+from tia.config import (Config, ConfigError, DreamerV2Method, first_difference, from_dict, hydra_flags, identity, load,
+                        next_threshold, to_dict)
 from tia.envs import make_env
 from tia.envs.policies import RandomPolicy
 from tia.media import write_reconstructions
@@ -118,6 +118,13 @@ def to_batch(arrays: dict[str, np.ndarray | torch.Tensor], device: torch.device 
                  reward=move(arrays["reward"]), discount=move(arrays["discount"]))
 
 
+def replay_windows(config: Config) -> str:
+    """How the method's original samples training windows (:data:`tia.replay.WINDOWS`)."""
+    if isinstance(config.method, DreamerV2Method):
+        return "dreamerv2_ends" if config.method.oversample_ends else "dreamerv2"
+    return "dreamer"
+
+
 def check_run_dir(run_dir: Path, config: Config) -> None:
     """Refuse a run directory that holds another run (finished or not) or is not a run directory."""
     if (run_dir / CONFIG).exists():
@@ -149,7 +156,7 @@ class Trainer:
             torch.backends.cuda.matmul.allow_tf32 = torch.backends.cudnn.allow_tf32 = config.cuda.tf32
         self.agent = Agent(config, obs_shape, self.env.action_space.shape[0], self.device)
         on_device = self.device.type == "cuda" and config.cuda.replay_on_device
-        self.replay = Replay(run_dir / REPLAY, self.device if on_device else None)
+        self.replay = Replay(run_dir / REPLAY, self.device if on_device else None, replay_windows(config))
         self.sampler = np.random.default_rng(derive_seed(config.seed, REPLAY_SAMPLING))
         self.loop = LoopState(next_train=budget.prefill, next_eval=budget.prefill,
                               next_log=budget.log_every, next_checkpoint=budget.checkpoint_every,
@@ -214,7 +221,7 @@ class Trainer:
         sample = self.replay.sample_tensors if self.replay.device else self.replay.sample
         for _ in range(updates):
             batch = to_batch(sample(budget.batch_size, budget.batch_length, self.sampler), self.device)
-            for key, value in self.agent.update(batch).items():
+            for key, value in self.agent.update(batch, loop.env_steps).items():
                 if key not in sums:
                     sums[key] = torch.tensor(loop.update_sums.get(key, 0.0), dtype=torch.float64, device=self.device)
                 sums[key] += value.double()

@@ -7,32 +7,29 @@ import pytest
 import torch
 
 from tests.agents.helpers import assert_same, differ, grads, params
+from tia.agents.agent import Agent
 from tia.agents.dreamerv2 import DreamerV2WorldModel
 from tia.agents.optim import Optimizers
 from tia.agents.tia_v2 import TIAV2WorldModel
-from tia.config import DreamerV2Method, TIAV2Method, load
+from tia.config import load
 from tia.models.networks import count_parameters
 from tia.models.sizes import Sizes
 from tia.train import to_batch
 
 ATARI_TASK, ATARI_DISTRACTOR = Sizes(48, 600, 32, 400), Sizes(16, 600, 32, 400)  # cnn depth, deter, latents, units
-V2_KEYS = {"kl_balance": 0.8, "kl_direction": "original", "kl_free": 0.0, "discount_scale": 5.0,
-           "reward_transform": "tanh"}
-TIA_KEYS = {"lambda_radv": 2000.0, "lambda_discount_adv": 2000.0, "lambda_os": 1.0, "adversary_iters": 20,
-            "adversary_lr": 2e-4}
 
 
-def agent_config(**changes):
-    """The Atari learning settings that the world model reads (reference section 5.1)."""
-    atari = {"model_lr": 2e-4, "adam_eps": 1e-5, "kl_scale": 0.1, "discount": 0.995}
-    return dataclasses.replace(load([]).agent, **{**atari, **changes})
+def preset(method: str):
+    """The method's preset config on Atari (its learning settings, reference section 5.1)."""
+    return load([f"method={method}", "env=atari", "budget=atari"])
 
 
 def tia_v2(sizes=(Sizes(4, 12, 3, 16), Sizes(2, 12, 3, 16)), classes=4, image_size=32, **changes):
     """A small TIA-V2 world model on 32x32x1 frames, initialised from seed 0."""
-    method = TIAV2Method(**{**V2_KEYS, **TIA_KEYS, "adversary_iters": 2, **changes})
+    config = preset("tia_v2")
+    method = dataclasses.replace(config.method, **{"adversary_iters": 2, **changes})
     torch.manual_seed(0)
-    return TIAV2WorldModel(*sizes, classes, agent_config(), method, image_size, 1, 18)
+    return TIAV2WorldModel(*sizes, classes, config.agent, method, image_size, 1, 18)
 
 
 def batch(size=3, length=5, seed=0, terminal=True):
@@ -63,7 +60,8 @@ def test_atari_sizes_match_the_original_parameter_counts():
     assert sum(map(count_parameters, distractor)) == 10_929_797
     assert count_parameters(wm.joint_decoder.mask_conv) == 3
     assert count_parameters(wm) == 30_906_908
-    dreamer = DreamerV2WorldModel(ATARI_TASK, 32, agent_config(), DreamerV2Method(**V2_KEYS), 64, 1, 18)
+    config = preset("dreamerv2")
+    dreamer = DreamerV2WorldModel(ATARI_TASK, 32, config.agent, config.method, 64, 1, 18)
     assert count_parameters(dreamer) == 19_975_379
 
 
@@ -103,8 +101,9 @@ def test_both_adversaries_are_fitted_and_only_the_distractor_model_feels_them():
 
 def test_heads_learn_squashed_rewards_and_soft_discounts():
     torch.manual_seed(0)
-    wm = DreamerV2WorldModel(Sizes(4, 12, 3, 16), 4, agent_config(model_lr=3e-3), DreamerV2Method(**V2_KEYS), 32,
-                             1, 18)
+    config = preset("dreamerv2")
+    agent = dataclasses.replace(config.agent, model_lr=3e-3)
+    wm = DreamerV2WorldModel(Sizes(4, 12, 3, 16), 4, agent, config.method, 32, 1, 18)
     data = batch()
     optimizers = Optimizers(wm.optim_groups(), 1e-5, 100.0)
     losses = []
@@ -137,3 +136,50 @@ def test_the_kl_direction_is_an_option(direction):
     wm = tia_v2(kl_direction=direction)
     _, metrics, _ = world_model_grads(wm, batch())
     assert torch.isfinite(metrics["kl"]) and metrics["kl"] >= 0 and metrics["distractor_kl"] >= 0
+
+
+def test_the_atari_agent_has_the_original_actor_and_value_sizes_and_a_slow_value_copy():
+    counts = Agent(preset("tia_v2"), (64, 64, 1), 18).parameter_counts()
+    assert counts["world_model"] == 30_906_908
+    assert counts["actor"] == 1_138_418 and counts["value"] == 1_131_601  # 4 x 400 ELU each
+    assert counts["total"] == 30_906_908 + 1_138_418 + 2 * 1_131_601  # the slow value is not trained
+
+
+def small_agent(**method_changes) -> Agent:
+    config = preset("dreamerv2")
+    config = dataclasses.replace(config, model=dataclasses.replace(config.model, width=0.125),
+                                 method=dataclasses.replace(config.method, **method_changes))
+    torch.manual_seed(0)
+    return Agent(config, (32, 32, 1), 18)
+
+
+def test_the_policy_samples_one_hot_actions_and_evaluates_greedily_with_epsilon():
+    behavior = small_agent().behavior
+    feat = torch.randn(1, behavior.actor.hidden[0].in_features)
+    best = behavior.actor(feat).argmax(-1)
+    samples = torch.cat([behavior.policy_action(feat, explore=True) for _ in range(200)])
+    assert (samples.sum(-1) == 1).all() and len(samples.argmax(-1).unique()) > 1  # samples of the categorical
+    greedy = torch.cat([behavior.policy_action(feat, explore=False) for _ in range(200)]).argmax(-1)
+    assert (greedy == best).float().mean() > 0.98  # epsilon 0.001 of uniform noise
+    behavior.method = dataclasses.replace(behavior.method, eval_noise=1.0)
+    uniform = torch.cat([behavior.policy_action(feat, explore=False) for _ in range(400)]).argmax(-1)
+    assert len(uniform.unique()) > 12
+
+
+def test_the_slow_value_is_a_copy_of_the_value_made_every_slow_target_every_updates():
+    from tia.agents.behavior import linear_schedule
+
+    assert linear_schedule(0.1, 0.0, 100, 0) == 0.1 and linear_schedule(0.1, 0.0, 100, 50) == 0.05
+    assert linear_schedule(3e-3, 3e-4, 100, 500) == 3e-4
+    agent = small_agent(slow_target_every=2)
+    value, slow = agent.behavior.value, agent.behavior.slow_value
+    before = params(value)
+    agent.update(batch())  # update 0 copies the value, then the value moves
+    assert_same(params(slow), before)
+    assert differ(params(value), before)
+    agent.update(batch(seed=1))  # update 1 keeps the copy
+    assert_same(params(slow), before)
+    latest = params(value)
+    agent.update(batch(seed=2))  # update 2 copies again
+    assert_same(params(slow), latest)
+    assert all(not p.requires_grad for p in slow.parameters())

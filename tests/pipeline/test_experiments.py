@@ -38,7 +38,8 @@ def test_changing_one_value_changes_only_its_dependants(configs):
     ({}, [], None),
     ({"cells": [], "grid": {}}, [], "expands to no runs"),
     ({"colour": 1}, [], "unknown key 'colour'; valid keys: description, outputs"),
-    ({"cells": [{"method": "planet"}]}, [], "unknown method preset 'planet'; valid choices: dreamer, inverse, tia"),
+    ({"cells": [{"method": "planet"}]}, [],
+     "unknown method preset 'planet'; valid choices: dreamer, dreamerv2, inverse, tia, tia_v2"),
     ({"cells": [{"method": "dreamer", "env.distractors": 9}]}, [], "'env.distractors' must be in 0..3"),
     ({"references": ["oracle"]}, [], "unknown reference policy 'oracle'; valid choices: random, servo"),
     ({"cells": [{"method": "dreamer", "env": "dmc", "env.background": "video",
@@ -110,7 +111,7 @@ def test_a_budget_entry_sets_seeds_and_overrides_unless_the_command_line_does(co
 
 
 @pytest.mark.parametrize("budgets, message", [
-    ({"gpu": {"seeds": [0]}}, "unknown budget 'gpu'; valid choices: cpu, mini, paper, smoke"),
+    ({"gpu": {"seeds": [0]}}, "unknown budget 'gpu'; valid choices: atari, cpu, mini, paper, smoke"),
     ({"smoke": {"steps": 10}}, "budgets.smoke: unknown key 'steps'; valid keys: seeds, episodes, overrides"),
 ])
 def test_bad_budget_entries_name_the_valid_choices(configs, budgets, message):

@@ -1,5 +1,6 @@
-"""The agent: a world model of the chosen method, the shared behaviour learner, their optimisers,
-the update (all gradients first, then every step, as the original's TF semantics) and the policy."""
+"""The agent: a world model of the chosen method, its behaviour learner (V1's or V2's), their
+optimisers, the update (all gradients first, then every step, as the original's TF semantics) and
+the policy."""
 
 from __future__ import annotations
 
@@ -9,13 +10,11 @@ import numpy as np
 import torch
 from torch import nn
 
-from tia.agents.behavior import Behavior
 from tia.agents.optim import OptimGroup, Optimizers
 from tia.agents.world_model import Batch, WorldModel
-from tia.config import METHODS, Config, resolve
+from tia.config import METHODS, Config, DreamerV2Method, resolve
 from tia.models.networks import count_parameters
 from tia.models.rssm import State
-from tia.models.sizes import task_sizes
 
 
 def build_world_model(config: Config, image_shape: tuple[int, int, int], action_dim: int) -> WorldModel:
@@ -47,15 +46,16 @@ class Agent(nn.Module):
         self.config = config
         self.action_dim = action_dim
         self.world_model = build_world_model(config, image_shape, action_dim)
-        units = task_sizes(config.model).units
-        self.behavior = Behavior(self.world_model.task.feat_size, action_dim, units, config.agent)
+        self.behavior = resolve(METHODS[config.method.name].behavior).from_config(
+            config, self.world_model.task.feat_size, action_dim)
         self.to(device)
         agent, on_cuda = config.agent, device.type == "cuda"
         self.groups = self.world_model.optim_groups() + [
             OptimGroup("actor", [self.behavior.actor], agent.actor_lr),
             OptimGroup("value", [self.behavior.value], agent.value_lr)]
+        weight_decay = config.method.weight_decay if isinstance(config.method, DreamerV2Method) else 0.0
         self.optimizers = Optimizers(self.groups, agent.adam_eps, agent.grad_clip,
-                                     fused=on_cuda and config.cuda.fused_adam)
+                                     fused=on_cuda and config.cuda.fused_adam, weight_decay=weight_decay)
         self.autocast_bf16 = on_cuda and config.cuda.bf16
         # Order of the original's updates: model (and TIA's distractor, decode), actor, value.
         self.outer_groups = [g.name for g in self.groups if g.name not in self.world_model.inner_groups]
@@ -71,25 +71,25 @@ class Agent(nn.Module):
         return counts
 
     # ---- learning ------------------------------------------------------------------------------
-    def compute_gradients(self, batch: Batch) -> dict[str, torch.Tensor]:
+    def compute_gradients(self, batch: Batch, env_steps: int = 0) -> dict[str, torch.Tensor]:
         """Every outer group's gradient at the current parameters; nothing but inner groups moves.
-        Metrics are detached scalar tensors on the device: nothing here waits for the device."""
+        ``env_steps`` (of the run so far) drives the behaviour's schedules (V2). Metrics are
+        detached scalar tensors on the device: nothing here waits for the device."""
         self.optimizers.zero_grad()
         post, metrics = self.world_model.compute_gradients(batch, self.optimizers)
-        start = post.map(lambda x: x.reshape(-1, x.shape[-1]))  # (B*T, *)
+        start = self.behavior.start_states(post)  # (N, *)
         if self.config.agent.imagine_starts:
             keep = torch.randperm(start.deter.shape[0], device=start.deter.device)[:self.config.agent.imagine_starts]
             start = start.map(lambda x: x[keep])
-        metrics.update(self.behavior.compute_gradients(
-            self.world_model.task.rssm, self.world_model.reward, start, self.world_model))
+        metrics.update(self.behavior.compute_gradients(self.world_model, start, env_steps))
         return {k: v.detach().float() for k, v in metrics.items()}
 
     def apply_gradients(self) -> dict[str, torch.Tensor]:
         return {f"{name}_grad_norm": self.optimizers.step(name) for name in self.outer_groups}
 
-    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
+    def update(self, batch: Batch, env_steps: int = 0) -> dict[str, torch.Tensor]:
         with torch.autocast(self.device.type, torch.bfloat16, enabled=self.autocast_bf16):
-            metrics = self.compute_gradients(batch)
+            metrics = self.compute_gradients(batch, env_steps)
         metrics.update(self.apply_gradients())
         return metrics
 
@@ -101,17 +101,12 @@ class Agent(nn.Module):
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, state: PolicyState, explore: bool) -> tuple[np.ndarray, PolicyState]:
-        """One action for one observation (H, W, C) uint8: the actor's sample plus Gaussian noise
-        when exploring, its sample-based mode otherwise (reference section 1.10)."""
+        """One action for one observation (H, W, C) uint8, exploring (collection) or not (evaluation),
+        as the behaviour learner's ``policy_action`` picks it."""
         task = self.world_model.task
         embed = task.encoder(preprocess_obs(obs[None], self.device))
         latent, _ = task.rssm.obs_step(state.latent, state.action, embed)
-        dist = self.behavior.actor(task.rssm.feat(latent))
-        if explore:
-            action = dist.rsample()
-            action = (action + self.config.agent.expl_amount * torch.randn_like(action)).clamp(-1, 1)
-        else:
-            action = dist.mode(self.config.agent.eval_samples)
+        action = self.behavior.policy_action(task.rssm.feat(latent), explore)
         return action[0].cpu().numpy(), PolicyState(latent, action)
 
     # ---- checkpoints ---------------------------------------------------------------------------

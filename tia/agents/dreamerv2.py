@@ -7,11 +7,11 @@ import torch
 
 from tia.agents.optim import OptimGroup, Optimizers
 from tia.agents.world_model import Batch, LatentModel, WorldModel
-from tia.config import AgentConfig, DreamerV2Method
+from tia.config import AgentConfig, Config, DreamerV2Method
 from tia.models.distributions import bernoulli_log_prob, categorical_entropy, unit_normal_log_prob
 from tia.models.networks import MLP, ConvDecoder
 from tia.models.rssm import DiscreteRSSM, DiscreteState
-from tia.models.sizes import Sizes
+from tia.models.sizes import Sizes, task_sizes
 
 HEAD_LAYERS = 4  # reward, discount (and TIA's adversaries): 4 x units, ELU
 ACTIVATION = "elu"  # DreamerV2 uses ELU in the convolutions too
@@ -69,6 +69,11 @@ class DreamerV2WorldModel(V2WorldModel):
         self.decoder = ConvDecoder(self.task.feat_size, sizes.cnn_depth, image_size, channels, ACTIVATION)
         self.reward = head(self.task.feat_size, sizes.units)
         self.discount = head(self.task.feat_size, sizes.units)
+
+    @classmethod
+    def from_config(cls, config: Config, image_size: int, channels: int, action_dim: int) -> "DreamerV2WorldModel":
+        return cls(task_sizes(config.model), config.method.classes, config.agent, config.method, image_size, channels,
+                   action_dim)
 
     def optim_groups(self) -> list[OptimGroup]:
         return [OptimGroup("model", [self], self.agent_config.model_lr)]

@@ -92,9 +92,9 @@ class TIAWorldModel(WorldModel):
     def _adversary_nll(self, distractor_feat: torch.Tensor, reward: torch.Tensor) -> torch.Tensor:
         return -unit_normal_log_prob(reward, self.adversary(distractor_feat).squeeze(-1), 0).mean()
 
-    def fit_adversary(self, distractor_feat: torch.Tensor, reward: torch.Tensor, optimizers: Optimizers) -> dict:
-        """The original's "max over q" (see :func:`fit_head`)."""
-        nll, grad_norm = fit_head(lambda feat: self._adversary_nll(feat, reward), distractor_feat, "adversary",
+    def fit_adversaries(self, distractor_feat: torch.Tensor, batch: Batch, optimizers: Optimizers) -> dict:
+        """The original's "max over q" (see :func:`fit_head`); its metrics."""
+        nll, grad_norm = fit_head(lambda feat: self._adversary_nll(feat, batch.reward), distractor_feat, "adversary",
                                   self.method.adversary_iters, optimizers)
         return {"adversary_reward_loss": nll, "adversary_grad_norm": grad_norm}
 
@@ -104,7 +104,7 @@ class TIAWorldModel(WorldModel):
         post, prior, feat = self.task.observe(batch.obs, batch.action)
         # s' (the distractor model's) posterior, prior and features
         post_s, prior_s, feat_s = self.distractor.observe(batch.obs, batch.action)
-        metrics = self.fit_adversary(feat_s, batch.reward, optimizers)
+        metrics = self.fit_adversaries(feat_s, batch, optimizers)
         with frozen(self.adversary):  # the distractor loss moves the features, never the adversary
             adversary_ll = -self._adversary_nll(feat_s, batch.reward)
 

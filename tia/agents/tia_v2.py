@@ -10,11 +10,11 @@ from tia.agents.dreamerv2 import ACTIVATION, V2WorldModel, balanced_kl_terms, di
 from tia.agents.optim import OptimGroup, Optimizers
 from tia.agents.tia import JointDecoder, fit_head
 from tia.agents.world_model import Batch, LatentModel, frozen
-from tia.config import AgentConfig, TIAV2Method
+from tia.config import AgentConfig, Config, TIAV2Method
 from tia.models.distributions import bernoulli_log_prob, unit_normal_log_prob
 from tia.models.networks import ConvDecoder
 from tia.models.rssm import DiscreteState
-from tia.models.sizes import Sizes
+from tia.models.sizes import Sizes, distractor_sizes, task_sizes
 
 
 class TIAV2WorldModel(V2WorldModel):
@@ -47,6 +47,11 @@ class TIAV2WorldModel(V2WorldModel):
         self.joint_decoder = JointDecoder(self.task.feat_size, task.cnn_depth, feat_s, distractor.cnn_depth,
                                           image_size, channels, ACTIVATION)
 
+    @classmethod
+    def from_config(cls, config: Config, image_size: int, channels: int, action_dim: int) -> "TIAV2WorldModel":
+        return cls(task_sizes(config.model), distractor_sizes(config.model), config.method.classes, config.agent,
+                   config.method, image_size, channels, action_dim)
+
     def optim_groups(self) -> list[OptimGroup]:
         lr, adversary_lr = self.agent_config.model_lr, self.method.adversary_lr
         return [OptimGroup("model", [self.task, self.reward, self.discount, self.joint_decoder], lr),
@@ -63,16 +68,21 @@ class TIAV2WorldModel(V2WorldModel):
         target = discount_target(batch, self.agent_config)
         return -bernoulli_log_prob(target, self.adversary_discount(feat_s).squeeze(-1)).mean()
 
+    def fit_adversaries(self, feat_s: torch.Tensor, batch: Batch, optimizers: Optimizers) -> dict:
+        """Each adversary's inner fit (see :func:`tia.agents.tia.fit_head`); their metrics."""
+        metrics = {}
+        for group in self.inner_groups:
+            nll, grad_norm = fit_head(lambda f: self._adversary_nll(group, f, batch), feat_s, group,
+                                      self.method.adversary_iters, optimizers)
+            metrics.update({f"{group}_loss": nll, f"{group}_grad_norm": grad_norm})
+        return metrics
+
     def losses(self, batch: Batch, optimizers: Optimizers) -> dict:
         """Fit both adversaries, then J_T, J_S and the joint log-likelihood at the current parameters."""
         method = self.method
         post, prior, feat = self.task.observe(batch.obs, batch.action)
         post_s, prior_s, feat_s = self.distractor.observe(batch.obs, batch.action)
-        metrics = {}
-        for group in self.inner_groups:
-            nll, grad_norm = fit_head(lambda f: self._adversary_nll(group, f, batch), feat_s, group,
-                                      method.adversary_iters, optimizers)
-            metrics.update({f"{group}_loss": nll, f"{group}_grad_norm": grad_norm})
+        metrics = self.fit_adversaries(feat_s, batch, optimizers)
         with frozen(self.adversary_reward, self.adversary_discount):  # J_S moves the features, not the adversaries
             adversary_nlls = {group: self._adversary_nll(group, feat_s, batch) for group in self.inner_groups}
 
