@@ -9,6 +9,9 @@ defaults:
   - env: manyworld
   - model: ${env}_${method}   # model sizes depend on the env family and the method
   - budget: paper
+  # An env family may refine a budget (configs/budget_env/<env>_<budget>.yaml): budget=paper on Atari is
+  # the paper's Atari schedule, not its DMC one.
+  - optional budget_env: ${env}_${budget}
 
 seed: 0
 run_dir: null

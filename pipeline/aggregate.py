@@ -37,7 +37,7 @@ COLUMNS = ["experiment", "cell", "method", "env", "task", "background", "num_vid
 
 
 def _env_labels(env: dict[str, Any]) -> dict[str, Any]:
-    return {"env": env["name"], "task": env.get("task"), "background": env.get("background"),
+    return {"env": env["name"], "task": env.get("task", env.get("game")), "background": env.get("background"),
             "num_videos": env.get("num_videos"), "distractors": env.get("distractors")}
 
 

@@ -59,7 +59,8 @@ BUDGET_KEYS = ("seeds", "episodes", "overrides")
 COMPOSED_KEYS = ("description", "include")
 #: Keys of an experiment that a command-line ``key=value`` may change (the rest go to every run).
 EXPERIMENT_OVERRIDES = ("budget", "seeds", "evaluation_seed")
-LABEL_KEYS = {"method": ("method", "name"), "env": ("env", "name"), "task": ("env", "task"),
+#: label: (config section, key or keys tried in turn); an Atari game is a run's task.
+LABEL_KEYS = {"method": ("method", "name"), "env": ("env", "name"), "task": ("env", ("task", "game")),
               "background": ("env", "background"), "num_videos": ("env", "num_videos"),
               "distractors": ("env", "distractors"),
               "lambda_radv": ("method", "lambda_radv"), "lambda_os": ("method", "lambda_os"),
@@ -218,8 +219,9 @@ def run_key(config: Config) -> str:
 def labels(config: Config) -> dict[str, Any]:
     """The columns of a run's rows in the long table (None where its method or env has no such key)."""
     out: dict[str, Any] = {"seed": config.seed}
-    for label, (section, key) in LABEL_KEYS.items():
-        out[label] = getattr(getattr(config, section), key, None)
+    for label, (section, keys) in LABEL_KEYS.items():
+        values = (getattr(getattr(config, section), key, None) for key in ((keys,) if isinstance(keys, str) else keys))
+        out[label] = next((value for value in values if value is not None), None)
     return out
 
 

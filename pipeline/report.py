@@ -42,7 +42,8 @@ class Rendered:
 
 def _cost(experiment: Experiment) -> str:
     steps = sum(run.config.budget.steps for run in experiment.runs)
-    return f"{len(experiment.runs)} runs, {steps:,} env steps"
+    count = len(experiment.runs)
+    return f"{count} run{'s' if count != 1 else ''}, {steps:,} env steps"
 
 
 @functools.lru_cache(maxsize=None)

@@ -26,7 +26,7 @@ def test_identity_ignores_where_and_how_a_run_executes():
 
 @pytest.mark.parametrize("overrides, message", [
     (["method=foo"], "unknown method preset 'foo'; valid choices: dreamer, dreamerv2, inverse, tia, tia_v2"),
-    (["budget=huge"], "unknown budget preset 'huge'; valid choices: atari, cpu, mini, paper, smoke"),
+    (["budget=huge"], "unknown budget preset 'huge'; valid choices: cpu, mini, paper, smoke"),
     (["env.colour=1"], "unknown config key 'env.colour'; valid keys under 'env': name, distractors"),
     (["agent.lr=1"], "unknown config key 'agent.lr'; valid keys under 'agent': model_lr"),
     (["method.lambda_radv=1"], "unknown config key 'method.lambda_radv'; valid keys under 'method': name"),
@@ -70,7 +70,7 @@ def test_every_registered_method_and_env_has_its_presets_and_builds():
     assert sorted(ENVS) == sorted(p.stem for p in (config_dir() / "env").glob("*.yaml"))
     for name, entry in METHODS.items():
         v1 = (config_dir() / "model" / f"manyworld_{name}.yaml").is_file()  # the V2 methods are for Atari
-        config = load([f"method={name}", "model.width=0.25", *([] if v1 else ["env=atari", "budget=atari"])])
+        config = load([f"method={name}", "model.width=0.25", *([] if v1 else ["env=atari"])])
         assert isinstance(config.method, entry.config)
         world_model = build_world_model(config, (32, 32, 3) if v1 else (64, 64, 1), 2 if v1 else 18)
         assert type(world_model) is resolve(entry.world_model) and isinstance(world_model, WorldModel)

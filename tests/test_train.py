@@ -96,7 +96,8 @@ def test_finished_run_is_not_trained_again(tmp_path):
 
 
 #: Tiny runs of each method: V1 on ManyWorld, V2 on Atari Pong (100-agent-step episodes, a narrow model).
-V2_TINY = ["env=atari", "env.game=pong", "env.time_limit=400", "budget.steps=1200", "model.width=0.125"]
+V2_TINY = ["env=atari", "env.game=pong", "env.time_limit=400", "budget.steps=1600", "budget.prefill=400",
+           "budget.train_every=400", "model.width=0.125"]
 LEARNERS = {"dreamer": [], "tia": ["method=tia"], "dreamerv2": ["method=dreamerv2", *V2_TINY],
             "tia_v2": ["method=tia_v2", *V2_TINY]}
 

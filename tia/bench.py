@@ -29,7 +29,7 @@ from typing import Any
 SIZES = {
     "manyworld": ([], (32, 32, 3), 2),
     "dmc": (["env.image_size=64", "env.time_limit=1000", "env.action_repeat=2"], (64, 64, 3), 6),
-    "atari": (["env=atari", "budget=atari"], (64, 64, 1), 18),
+    "atari": (["env=atari"], (64, 64, 1), 18),
 }
 #: Presets: the experiment whose settings (budget, overrides) a preset measures, and its size and threads.
 PRESETS = {"mini": {"experiment": "mini_manyworld", "size": "manyworld", "threads": 1}}

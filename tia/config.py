@@ -194,7 +194,9 @@ class EnvEntry:
     entry_point: str  # "module:Class" of its gym.Env
     check: str  # "module:function" raising ConfigError on values the env cannot build (tasks, videos...)
     seeded: bool  # whether construction takes the run seed (e.g. to choose background videos)
-    budget: str = "paper"  # the budget preset of the paper's schedule for this env
+    # Episodes may end before the time limit (a game over); the prefill then need not span a whole
+    # time limit, as collection always finishes the episode it started.
+    ends_early: bool = False
 
 
 METHODS: dict[str, MethodEntry] = {
@@ -211,7 +213,7 @@ ENVS: dict[str, EnvEntry] = {
                           "tia.envs.manyworld:check_config", seeded=False),
     "dmc": EnvEntry(DMCConfig, "tia/DMC-v0", "tia.envs.dmc:DMCEnv", "tia.envs.dmc:check_config", seeded=True),
     "atari": EnvEntry(AtariConfig, "tia/Atari-v0", "tia.envs.atari:AtariEnv", "tia.envs.atari:check_config",
-                      seeded=False, budget="atari"),
+                      seeded=False, ends_early=True),
 }
 # The config sections a run may hold, as the registry lists them.
 MethodConfig = Union[tuple(entry.config for entry in METHODS.values())]  # type: ignore[valid-type]
@@ -413,10 +415,9 @@ def _check_consistency(config: Config) -> None:
     if budget.batch_length > episode_agent_steps + 1:
         raise ConfigError(f"'budget.batch_length' ({budget.batch_length}) exceeds an episode "
                           f"({episode_agent_steps + 1} stored agent steps)")
-    if budget.prefill < config.env.time_limit:
+    if budget.prefill < config.env.time_limit and not ENVS[config.env.name].ends_early:
         raise ConfigError(f"'budget.prefill' ({budget.prefill}) must cover at least one episode "
-                          f"(env.time_limit = {config.env.time_limit}); the paper's schedule for env "
-                          f"{config.env.name} is budget={ENVS[config.env.name].budget}")
+                          f"(env.time_limit = {config.env.time_limit})")
     if config.device not in ("cpu", "cuda", "auto") and not config.device.startswith("cuda:"):
         raise ConfigError(f"invalid value {config.device!r} for 'device'; valid choices: cpu, cuda, cuda:N, auto")
     entry = METHODS[config.method.name]

@@ -203,7 +203,9 @@ class Trainer:
     def _after_step(self) -> None:
         loop, budget = self.loop, self.config.budget
         loop.env_steps += self.config.env.action_repeat
-        if loop.env_steps >= loop.next_train and loop.env_steps > budget.prefill:
+        # Not before an episode is stored: an env whose episodes end early (Atari) may pass the prefill
+        # in the middle of its first one.
+        if loop.env_steps >= loop.next_train and loop.env_steps > budget.prefill and self.replay.episodes:
             updates = budget.train_steps if loop.pretrained else budget.pretrain
             self.train_phase(updates)
             loop.pretrained = True

@@ -1,2 +1,2 @@
-description: "The whole paper: every DeepMind Control and ManyWorld output (Atari is not built yet)."
-include: [paper_dmc, paper_manyworld]
+description: "The whole paper: every DeepMind Control, ManyWorld and Atari output."
+include: [paper_dmc, paper_manyworld, paper_atari]

@@ -189,17 +189,19 @@ def _has_finals(column: str | None = None):
 
 def final_bars(ctx: Context, paper_id: str, x: str, title: str, xlabel: str) -> list[Path]:
     finals = first_evaluation_returns(ctx)
-    groups = list(dict.fromkeys(finals["background"].fillna("-")))
+    backgrounds = finals["background"].astype(object).fillna("-")  # all missing (float NaN) on Atari
+    groups = list(dict.fromkeys(backgrounds))
     fig, axes = panel_grid(len(groups))
     provenance: dict[str, Any] = {}
     for ax, group in zip(axes, groups):
-        part = finals[finals["background"].fillna("-") == group]
+        part = finals[backgrounds == group]
         for method, rows in part.groupby("method", sort=False):
             stats = rows.groupby(x)["value"].agg(["mean", "std"]).reset_index()
             ax.errorbar(stats[x].astype(str), stats["mean"], yerr=stats["std"].fillna(0), marker="o", capsize=3,
                         label=policy_label(method), color=method_colour(method))
             provenance[f"{group}/{method}"] = rows["run"].tolist()
-        ax.set_title(f"background: {group}; {_seeds(part, ['method', x])}", fontsize=9)
+        background = f"background: {group}; " if group != "-" else ""  # Atari has none
+        ax.set_title(f"{background}{_seeds(part, ['method', x])}", fontsize=9)
     finish_figure(fig, axes, xlabel, "final return (mean ± std over seeds)", title)
     return save_figure(ctx, paper_id, fig, provenance)
 

@@ -15,6 +15,7 @@ from pipeline.renderers.common import policy_label, pyplot, save_figure
 PANELS = {"dreamer": [("observation", "observation"), ("reconstruction", "reconstruction")],
           "tia": [("observation", "observation"), ("joint", "joint"), ("task", "task model"),
                   ("distractor", "distractor model"), ("mask", "mask"), ("distractor_only", "distractor-only")]}
+PANELS.update(dreamerv2=PANELS["dreamer"], tia_v2=PANELS["tia"])  # the V2 world models dump the same panels
 FRAMES = 6
 
 
@@ -27,7 +28,7 @@ def _cell_label(run: Run) -> str:
 def _media_runs(ctx: Context, per_cell: bool = False) -> list[tuple[str, Run, Path]]:
     """(row label, run, media file) of one finished run with media per method (Dreamer first),
     preferring the most distractors and the first seed; with ``per_cell``, one per TIA cell (Fig. 12)."""
-    methods = list(PANELS) if not per_cell else ["tia"]
+    methods = list(PANELS) if not per_cell else ["tia", "tia_v2"]
     runs = sorted((r for r in ctx.experiment.runs if r.labels["method"] in methods),
                   key=lambda r: (methods.index(r.labels["method"]), -(r.labels.get("distractors") or 0), r.seed))
     chosen: dict[str, tuple[str, Run, Path]] = {}

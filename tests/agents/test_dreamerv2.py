@@ -21,7 +21,7 @@ ATARI_TASK, ATARI_DISTRACTOR = Sizes(48, 600, 32, 400), Sizes(16, 600, 32, 400) 
 
 def preset(method: str):
     """The method's preset config on Atari (its learning settings, reference section 5.1)."""
-    return load([f"method={method}", "env=atari", "budget=atari"])
+    return load([f"method={method}", "env=atari"])
 
 
 def tia_v2(sizes=(Sizes(4, 12, 3, 16), Sizes(2, 12, 3, 16)), classes=4, image_size=32, **changes):

@@ -111,7 +111,7 @@ def test_a_budget_entry_sets_seeds_and_overrides_unless_the_command_line_does(co
 
 
 @pytest.mark.parametrize("budgets, message", [
-    ({"gpu": {"seeds": [0]}}, "unknown budget 'gpu'; valid choices: atari, cpu, mini, paper, smoke"),
+    ({"gpu": {"seeds": [0]}}, "unknown budget 'gpu'; valid choices: cpu, mini, paper, smoke"),
     ({"smoke": {"steps": 10}}, "budgets.smoke: unknown key 'steps'; valid keys: seeds, episodes, overrides"),
 ])
 def test_bad_budget_entries_name_the_valid_choices(configs, budgets, message):

@@ -1,5 +1,8 @@
-"""End to end: `paper_dmc` on a reduced grid (one task, one seed, 300-env-step runs) reaches every
-DMC output of the paper and the reproduction report, through the command line."""
+"""End to end, through the command line: `paper_dmc` on a reduced grid (one task, one seed,
+300-env-step runs) reaches every DMC output of the paper and the reproduction report; `paper_atari`
+at its smoke budget renders Figs. 7 and 4."""
+
+import json
 
 import pytest
 import yaml
@@ -44,3 +47,14 @@ def test_paper_dmc_reaches_every_dmc_output_and_the_report(configs, store, capsy
     assert "![Fig. 12, dmc_failures](dmc_failures/fig12.png)" in report
     assert "| text_pixel_share | `dmc_transfer` | cheetah, Dreamer evaluations |" in report
     assert "| fig10 | `dmc_all_domains` | cheetah_run |" in report  # one seed a side: not enough data
+
+
+def test_paper_atari_at_the_smoke_budget_renders_figs_7_and_4(store, capsys):
+    folders = ["--results", str(store.root), "--figures", str(store.figures)]
+    assert main(["run", "paper_atari", "budget=smoke", "--jobs", "2", *folders]) == 0
+    assert main(["figures", "paper_atari", "--override", "budget=smoke", *folders]) == 0
+    capsys.readouterr()
+    for part, output in (("atari+budget-smoke", "fig7"), ("atari_rendering+budget-smoke", "fig4")):
+        assert (store.figure_dir(part) / f"{output}.png").is_file(), (part, output)
+    runs = json.loads((store.figure_dir("atari+budget-smoke") / "fig7.json").read_text())
+    assert {method: len(keys) for method, keys in runs.items()} == {"-/dreamerv2": 3, "-/tia_v2": 3}  # 3 games each
