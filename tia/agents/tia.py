@@ -51,7 +51,19 @@ class JointDecoder(nn.Module):
         return {"joint": joint, "task": task_mean, "distractor": distractor_mean, "mask": mask}
 
 
-class TIAWorldModel(WorldModel):
+class TaskDistractorPanels:
+    """The reconstruction panels of a world model with task and distractor models, a joint decoder
+    and a distractor-only decoder (TIA and TIA-V2)."""
+
+    @torch.no_grad()
+    def reconstruct(self, batch: Batch) -> dict[str, torch.Tensor]:
+        _, _, feat = self.task.observe(batch.obs, batch.action)
+        _, _, feat_s = self.distractor.observe(batch.obs, batch.action)
+        panels = self.joint_decoder(feat, feat_s)
+        return {"observation": batch.obs, **panels, "distractor_only": self.distractor_only_decoder(feat_s)}
+
+
+class TIAWorldModel(TaskDistractorPanels, WorldModel):
     """J_T = task KL - log p(o | s, s') - log p(r | s);
     J_S = distractor KL - log p(o | s, s') - lambda_os log p_only(o | s') + lambda_radv log q(r | s').
 
@@ -134,10 +146,3 @@ class TIAWorldModel(WorldModel):
             if p.grad is not None:
                 p.grad.mul_(2.0)
         return terms["post"].detach(), terms["metrics"]
-
-    @torch.no_grad()
-    def reconstruct(self, batch: Batch) -> dict[str, torch.Tensor]:
-        _, _, feat = self.task.observe(batch.obs, batch.action)
-        _, _, feat_s = self.distractor.observe(batch.obs, batch.action)
-        panels = self.joint_decoder(feat, feat_s)
-        return {"observation": batch.obs, **panels, "distractor_only": self.distractor_only_decoder(feat_s)}

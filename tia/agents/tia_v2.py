@@ -8,7 +8,7 @@ import torch
 
 from tia.agents.dreamerv2 import ACTIVATION, V2WorldModel, balanced_kl_terms, discount_target, head, reward_target
 from tia.agents.optim import OptimGroup, Optimizers
-from tia.agents.tia import JointDecoder, fit_head
+from tia.agents.tia import JointDecoder, TaskDistractorPanels, fit_head
 from tia.agents.world_model import Batch, LatentModel, frozen
 from tia.config import AgentConfig, Config, TIAV2Method
 from tia.models.distributions import bernoulli_log_prob, unit_normal_log_prob
@@ -17,7 +17,7 @@ from tia.models.rssm import DiscreteState
 from tia.models.sizes import Sizes, distractor_sizes, task_sizes
 
 
-class TIAV2WorldModel(V2WorldModel):
+class TIAV2WorldModel(TaskDistractorPanels, V2WorldModel):
     """J_T = KL - log p(o | s, s') - log p(r | s) - discount_scale log p(d | s);
     J_S = KL' - log p(o | s, s') - lambda_os log p_only(o | s') + lambda_radv log q_r(r | s')
     + lambda_discount_adv log q_d(d | s').
@@ -111,10 +111,3 @@ class TIAV2WorldModel(V2WorldModel):
         # ``distractor`` optimisers each step it from that gradient (unlike V1's doubled single step).
         (terms["task_loss"] + terms["distractor_loss"] + terms["joint_ll"]).backward()
         return terms["post"].detach(), terms["metrics"]
-
-    @torch.no_grad()
-    def reconstruct(self, batch: Batch) -> dict[str, torch.Tensor]:
-        _, _, feat = self.task.observe(batch.obs, batch.action)
-        _, _, feat_s = self.distractor.observe(batch.obs, batch.action)
-        panels = self.joint_decoder(feat, feat_s)
-        return {"observation": batch.obs, **panels, "distractor_only": self.distractor_only_decoder(feat_s)}
