@@ -447,7 +447,7 @@ def env_from_dict(values: dict[str, Any]) -> EnvConfig:
 
 def env_preset(name: str) -> dict[str, Any]:
     """The values of an env preset (``configs/env/<name>.yaml``) alone: an env without a method or
-    model sizes (a scripted policy's, or one whose learner has no preset for it yet)."""
+    model sizes (a scripted policy's, the preview's)."""
     import yaml
 
     folder = config_dir() / "env"

@@ -162,8 +162,10 @@ class BehaviorV2(nn.Module):
 
     def compute_gradients(self, world_model: WorldModel, start: State, env_steps: int) -> dict[str, torch.Tensor]:
         cfg, method = self.cfg, self.method
-        if int(self.updates) % method.slow_target_every == 0:
-            self.slow_value.load_state_dict(self.value.state_dict())
+        with torch.no_grad():  # the copy every slow_target_every updates, without reading the counter on the host
+            copy = self.updates % method.slow_target_every == 0
+            for slow, current in zip(self.slow_value.parameters(), self.value.parameters()):
+                slow.copy_(torch.where(copy, current, slow))
         self.updates += 1
         mix = linear_schedule(method.imag_gradient_mix_start, method.imag_gradient_mix_end,
                               method.schedule_env_steps, env_steps)
