@@ -74,9 +74,6 @@ class AtariEnv(gym.Env):
         self.action_space = OneHot(base.action_space.n)
         self._frames = 0
 
-    def action_meanings(self) -> list[str]:
-        return self.env.unwrapped.get_action_meanings()
-
     def render(self) -> np.ndarray:
         """The full-resolution colour screen (210, 160, 3), what render_mode="rgb_array" returns."""
         return self.env.unwrapped.ale.getScreenRGB()

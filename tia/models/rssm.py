@@ -195,10 +195,6 @@ class DiscreteRSSM(RSSM):
         stoch = one_hot_sample(self.grouped(stats)).flatten(-2).to(stats.dtype)
         return DiscreteState(stats, stoch, deter)
 
-    def kl(self, post: DiscreteState, prior: DiscreteState) -> torch.Tensor:  # type: ignore[override]
-        """KL(post || prior) per state, summed over the latents; gradients reach both sides."""
-        return categorical_kl(self.grouped(post.logits), self.grouped(prior.logits))
-
     def balanced_kl(self, post: DiscreteState, prior: DiscreteState, balance: float, free: float,
                     direction: str) -> tuple[torch.Tensor, torch.Tensor]:
         """(loss, per-state KL) of KL balancing: ``balance`` weighs the term that trains the prior
