@@ -4,6 +4,7 @@ RSSM with KL balancing, an image decoder, and reward and discount heads of four 
 from __future__ import annotations
 
 import torch
+from torch import nn
 
 from tia.agents.optim import OptimGroup, Optimizers
 from tia.agents.world_model import Batch, LatentModel, WorldModel
@@ -32,6 +33,11 @@ def discount_target(batch: Batch, agent: AgentConfig) -> torch.Tensor:
     return batch.discount * agent.discount
 
 
+def discount_log_likelihood(head: nn.Module, feat: torch.Tensor, batch: Batch, agent: AgentConfig) -> torch.Tensor:
+    """Batch-mean log Bernoulli(discount target; sigmoid(head(feat))) (discount heads and the adversary)."""
+    return bernoulli_log_prob(discount_target(batch, agent), head(feat).squeeze(-1)).mean()
+
+
 def balanced_kl_terms(rssm: DiscreteRSSM, post: DiscreteState, prior: DiscreteState, method: DreamerV2Method,
                       prefix: str = "") -> tuple[torch.Tensor, dict]:
     """(balanced KL loss, its metrics): ``kl`` is the per-state KL of the term that trains the prior."""
@@ -51,8 +57,7 @@ class V2WorldModel(WorldModel):
     def head_terms(self, feat: torch.Tensor, batch: Batch) -> tuple[torch.Tensor, dict]:
         """log p(r | s) + discount_scale * log p(d | s) (batch means), and the heads' metrics."""
         reward_ll, metrics = self.reward_terms(feat, reward_target(batch.reward, self.method))
-        discount_ll = bernoulli_log_prob(discount_target(batch, self.agent_config),
-                                         self.discount(feat).squeeze(-1)).mean()
+        discount_ll = discount_log_likelihood(self.discount, feat, batch, self.agent_config)
         metrics["discount_loss"] = -discount_ll.detach()
         return reward_ll + self.method.discount_scale * discount_ll, metrics
 

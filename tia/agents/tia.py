@@ -9,7 +9,7 @@ import torch
 from torch import nn
 
 from tia.agents.optim import OptimGroup, Optimizers
-from tia.agents.world_model import Batch, LatentModel, WorldModel, frozen, reward_head
+from tia.agents.world_model import Batch, LatentModel, WorldModel, frozen, head_log_likelihood, reward_head
 from tia.config import AgentConfig, Config, TIAMethod
 from tia.models.distributions import unit_normal_log_prob
 from tia.models.networks import ConvDecoder, keras_init_
@@ -102,7 +102,7 @@ class TIAWorldModel(TaskDistractorPanels, WorldModel):
                 OptimGroup("adversary", [self.adversary], self.method.adversary_lr)]
 
     def _adversary_nll(self, distractor_feat: torch.Tensor, reward: torch.Tensor) -> torch.Tensor:
-        return -unit_normal_log_prob(reward, self.adversary(distractor_feat).squeeze(-1), 0).mean()
+        return -head_log_likelihood(self.adversary, distractor_feat, reward)
 
     def fit_adversaries(self, distractor_feat: torch.Tensor, batch: Batch, optimizers: Optimizers) -> dict:
         """The original's "max over q" (see :func:`fit_head`); its metrics."""

@@ -6,12 +6,13 @@ from __future__ import annotations
 
 import torch
 
-from tia.agents.dreamerv2 import ACTIVATION, V2WorldModel, balanced_kl_terms, discount_target, head, reward_target
+from tia.agents.dreamerv2 import (ACTIVATION, V2WorldModel, balanced_kl_terms, discount_log_likelihood, head,
+                                  reward_target)
 from tia.agents.optim import OptimGroup, Optimizers
 from tia.agents.tia import JointDecoder, TaskDistractorPanels, fit_head
-from tia.agents.world_model import Batch, LatentModel, frozen
+from tia.agents.world_model import Batch, LatentModel, frozen, head_log_likelihood
 from tia.config import AgentConfig, Config, TIAV2Method
-from tia.models.distributions import bernoulli_log_prob, unit_normal_log_prob
+from tia.models.distributions import unit_normal_log_prob
 from tia.models.networks import ConvDecoder
 from tia.models.rssm import DiscreteState
 from tia.models.sizes import Sizes, distractor_sizes, task_sizes
@@ -63,10 +64,8 @@ class TIAV2WorldModel(TaskDistractorPanels, V2WorldModel):
     def _adversary_nll(self, group: str, feat_s: torch.Tensor, batch: Batch) -> torch.Tensor:
         """The NLL of the adversary of optimiser ``group`` on the distractor features."""
         if group == "adversary_reward":
-            target = reward_target(batch.reward, self.method)
-            return -unit_normal_log_prob(target, self.adversary_reward(feat_s).squeeze(-1), 0).mean()
-        target = discount_target(batch, self.agent_config)
-        return -bernoulli_log_prob(target, self.adversary_discount(feat_s).squeeze(-1)).mean()
+            return -head_log_likelihood(self.adversary_reward, feat_s, reward_target(batch.reward, self.method))
+        return -discount_log_likelihood(self.adversary_discount, feat_s, batch, self.agent_config)
 
     def fit_adversaries(self, feat_s: torch.Tensor, batch: Batch, optimizers: Optimizers) -> dict:
         """Each adversary's inner fit (see :func:`tia.agents.tia.fit_head`); their metrics."""

@@ -115,7 +115,7 @@ class WorldModel(nn.Module):
 
     def reward_terms(self, feat: torch.Tensor, reward: torch.Tensor) -> tuple[torch.Tensor, dict]:
         """Task reward log-likelihood, and the NLLs of the task head and of the running-mean predictor."""
-        reward_ll = unit_normal_log_prob(reward, self.reward(feat).squeeze(-1), 0).mean()
+        reward_ll = head_log_likelihood(self.reward, feat, reward)
         metrics = {"reward_loss": -reward_ll.detach(), "mean_predictor_loss": self._mean_predictor_nll(reward)}
         return reward_ll, metrics
 
@@ -126,6 +126,11 @@ class WorldModel(nn.Module):
         self.reward_sum += reward.double().sum()
         self.reward_count += reward.numel()
         return nll.float()
+
+
+def head_log_likelihood(head: nn.Module, feat: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Batch-mean log N(target; head(feat), 1) of a scalar head (reward heads and adversaries)."""
+    return unit_normal_log_prob(target, head(feat).squeeze(-1), 0).mean()
 
 
 def reward_head(feat_size: int, units: int) -> MLP:
