@@ -83,20 +83,19 @@ class Replay:
         start as :data:`WINDOWS` says for this replay's ``windows``."""
         if not self.episodes:
             raise RuntimeError("replay is empty")
-        if self.windows == "dreamer":
-            windows = []
-            for _ in range(batch_size):
-                index = int(rng.integers(len(self.episodes)))
-                windows.append((index, int(rng.integers(0, max(len(self.episodes[index]["reward"]) - length, 1)))))
-            return windows
-        eligible = [i for i, episode in enumerate(self.episodes) if len(episode["reward"]) >= length]
-        if not eligible:
-            raise RuntimeError(f"no episode in the replay is as long as a training window ({length} entries)")
+        if self.windows == "dreamer":  # every episode: the original V1 sampler keeps short ones too
+            eligible = list(range(len(self.episodes)))
+        else:
+            eligible = [i for i, episode in enumerate(self.episodes) if len(episode["reward"]) >= length]
+            if not eligible:
+                raise RuntimeError(f"no episode in the replay is as long as a training window ({length} entries)")
         windows = []
         for _ in range(batch_size):
             index = eligible[int(rng.integers(len(eligible)))]
             total = len(self.episodes[index]["reward"])
-            if self.windows == "dreamerv2_ends":
+            if self.windows == "dreamer":
+                start = int(rng.integers(0, max(total - length, 1)))
+            elif self.windows == "dreamerv2_ends":
                 start = min(int(rng.integers(0, total)), total - length)
             else:
                 start = int(rng.integers(0, total - length + 1))
