@@ -1,8 +1,8 @@
 # @package budget
-# budget=paper on Atari: the paper's Atari schedule on the original DreamerV2/ configs.yaml (reference sections 5.1, 5.6), in
-# env steps = frames: 100M frames as the paper states (the original config runs 3e7), one update of
-# a 50x50 batch every 16 agent steps, 50,000 random agent steps first, one evaluation episode every
-# 1e5 frames.
+# budget=paper on Atari: the paper's Atari schedule on the original DreamerV2/ configs.yaml
+# (reference sections 5.1, 5.6), in env steps = frames: 100M frames as the paper states (the original
+# config runs 3e7), one update of a 50x50 batch every 16 agent steps, 50,000 random agent steps
+# first, one evaluation episode every 1e5 frames.
 steps: 100000000
 prefill: 200000
 pretrain: 0
