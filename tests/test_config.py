@@ -38,6 +38,7 @@ def test_identity_ignores_where_and_how_a_run_executes():
     (["method=tia", "model=manyworld_tia", "model.distractor_deter=null"], "method tia needs 'model.distractor_deter'"),
     (["budget.batch_length=400"], "'budget.batch_length' (400) exceeds an episode"),
     (["device=tpu"], "invalid value 'tpu' for 'device'"),
+    (["method=dreamerv2", "env=atari", "method.replay_capacity=0"], "'method.replay_capacity' must be positive, got 0"),
 ])
 def test_bad_input_names_the_key_and_the_valid_choices(overrides, message):
     with pytest.raises(ConfigError) as error:

@@ -72,3 +72,20 @@ def test_dreamerv2_windows_skip_short_episodes_reach_the_end_and_can_oversample_
         replay.draw(1, 20, np.random.default_rng(0))
     with pytest.raises(ValueError, match="unknown windows 'random'; valid choices: dreamer, dreamerv2, dreamerv2_ends"):
         Replay(tmp_path / "x", windows="random")
+
+
+def test_a_capacity_keeps_the_newest_episodes_for_draws_and_a_restore_keeps_the_same(tmp_path):
+    replay = Replay(tmp_path, torch.device("cpu"), capacity=20)
+    for k, length in enumerate([11, 6, 8, 9, 30, 5]):  # agent steps: one fewer than the entries
+        replay.add(episode(length, k))
+        kept = [len(e["reward"]) for e in replay.episodes]
+        expected = {0: [11], 1: [11, 6], 2: [6, 8], 3: [6, 8, 9], 4: [30], 5: [5]}[k]
+        assert kept == expected and len(replay.resident) == len(kept)
+        assert len(list(tmp_path.glob("*.npz"))) == k + 1  # evicted episodes stay on disk
+        restored = Replay(tmp_path, capacity=20)
+        restored.restore(k + 1)
+        assert [len(e["reward"]) for e in restored.episodes] == kept
+        np.testing.assert_array_equal(restored.episodes[-1]["obs"], episode(length, k)["obs"])
+    restored.add(episode(7, 6))
+    assert sorted(p.name for p in tmp_path.glob("*.npz"))[-1] == "000006-7.npz"  # numbering goes on
+    assert {index for index, _ in restored.draw(200, 4, np.random.default_rng(0))} == {0, 1}

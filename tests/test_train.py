@@ -99,7 +99,9 @@ def test_finished_run_is_not_trained_again(tmp_path):
 V2_TINY = ["env=atari", "env.game=pong", "env.time_limit=400", "budget.steps=1600", "budget.prefill=400",
            "budget.train_every=400", "model.width=0.125"]
 LEARNERS = {"dreamer": [], "tia": ["method=tia"], "dreamerv2": ["method=dreamerv2", *V2_TINY],
-            "tia_v2": ["method=tia_v2", *V2_TINY]}
+            "tia_v2": ["method=tia_v2", *V2_TINY],
+            # a replay of 150 agent steps: from the second episode on, draws skip the evicted ones
+            "dreamerv2_evicting": ["method=dreamerv2", *V2_TINY, "method.replay_capacity=150"]}
 
 
 @pytest.mark.parametrize("learner", ["dreamer", "dreamerv2"])
@@ -111,7 +113,7 @@ def test_same_seed_same_metrics(tmp_path, learner):
     assert deterministic(read_metrics(tmp_path / "a")) != deterministic(read_metrics(tmp_path / "c"))
 
 
-@pytest.mark.parametrize("learner", ["tia", "dreamerv2", "tia_v2"])
+@pytest.mark.parametrize("learner", ["tia", "dreamerv2_evicting", "tia_v2"])
 def test_interrupted_and_resumed_equals_uninterrupted(tmp_path, learner):
     config = tiny_config(*LEARNERS[learner])
     train(config, tmp_path / "full", progress=False)

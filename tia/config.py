@@ -135,6 +135,7 @@ class DreamerV2Method:
     train_noise: float  # epsilon of the uniform action mixed into the actor's sample while collecting (0)
     eval_noise: float  # epsilon mixed into the greedy action while evaluating (0.001)
     oversample_ends: bool  # training windows that end at an episode's end drawn more often (the original: true)
+    replay_capacity: int  # agent steps kept for training draws, oldest episodes evicted (the original's 2e6)
 
 
 @dataclass(kw_only=True)
@@ -408,6 +409,8 @@ def _check_consistency(config: Config) -> None:
                 "budget.eval_every": budget.eval_every, "budget.log_every": budget.log_every,
                 "budget.checkpoint_every": budget.checkpoint_every, "agent.horizon": config.agent.horizon,
                 "env.action_repeat": config.env.action_repeat, "model.width": config.model.width}
+    if isinstance(config.method, DreamerV2Method):
+        positive["method.replay_capacity"] = config.method.replay_capacity
     for key, value in positive.items():
         if value <= 0:
             raise ConfigError(f"'{key}' must be positive, got {value}")

@@ -36,15 +36,21 @@ class Replay:
     """Episodes on disk and in memory. With ``device`` (a CUDA device, ``cuda.replay_on_device``)
     every episode is also kept in that device's memory and :meth:`sample_tensors` gathers batches
     there: the same generator draws as :meth:`sample`, so the same batches, without a host copy.
-    ``windows`` is one of :data:`WINDOWS`."""
+    ``windows`` is one of :data:`WINDOWS`. With ``capacity`` (agent steps, DreamerV2's dataset size)
+    draws come from the newest episodes that together hold at most ``capacity`` steps (always at
+    least the newest one): older ones leave memory but stay on disk, so a resumed run that
+    re-reads its episodes from the files keeps exactly the same ones."""
 
-    def __init__(self, directory: str | Path, device: "torch.device | None" = None, windows: str = "dreamer"):
+    def __init__(self, directory: str | Path, device: "torch.device | None" = None, windows: str = "dreamer",
+                 capacity: int | None = None):
         if windows not in WINDOWS:
             raise ValueError(f"unknown windows '{windows}'; valid choices: {', '.join(WINDOWS)}")
         self.windows = windows
+        self.capacity = capacity
         self.directory = Path(directory)
         self.directory.mkdir(parents=True, exist_ok=True)
-        self.episodes: list[dict[str, np.ndarray]] = []
+        self.written = 0  # episodes written to the directory, evicted ones included: the next file's index
+        self.episodes: list[dict[str, np.ndarray]] = []  # the episodes draws come from, oldest first
         self.device = device
         self.resident: list[dict[str, "torch.Tensor"]] = []  # the episodes on ``device``
 
@@ -53,7 +59,8 @@ class Replay:
         return sorted(found)
 
     def restore(self, num_episodes: int) -> None:
-        """Load the first ``num_episodes`` episodes; delete any later ones (written after the checkpoint)."""
+        """Keep the first ``num_episodes`` episodes, loading those within the capacity; delete any
+        later ones (written after the checkpoint)."""
         files = self._files()
         indices = [i for i, _ in files[:num_episodes]]
         if indices != list(range(num_episodes)):
@@ -61,8 +68,24 @@ class Replay:
                                f"({num_episodes} expected, found indices {indices[:5]}...)")
         for _, path in files[num_episodes:]:
             path.unlink()
-        self.episodes = [_with_discount(dict(np.load(path))) for _, path in files[:num_episodes]]
+        kept = files[:num_episodes]
+        if self.capacity is not None:  # the file names carry the lengths: load only what adds would keep
+            lengths = [int(EPISODE_FILE.match(path.name).group(2)) for _, path in kept]
+            kept = kept[len(kept) - self._newest_within_capacity(lengths):]
+        self.written = num_episodes
+        self.episodes = [_with_discount(dict(np.load(path))) for _, path in kept]
         self.resident = [self._to_device(episode) for episode in self.episodes] if self.device else []
+
+    def _newest_within_capacity(self, lengths: list[int]) -> int:
+        """How many of the newest episodes (of ``lengths`` entries each, oldest first) draws use: the
+        most whose agent steps (entries - 1 each) fit the capacity, and at least one."""
+        kept, steps = 0, 0
+        for length in reversed(lengths):
+            steps += length - 1
+            if kept and steps > self.capacity:
+                break
+            kept += 1
+        return kept
 
     def _to_device(self, episode: dict[str, np.ndarray]) -> dict[str, "torch.Tensor"]:
         import torch
@@ -70,13 +93,16 @@ class Replay:
         return {key: torch.as_tensor(value, device=self.device) for key, value in episode.items()}
 
     def add(self, episode: dict[str, np.ndarray]) -> None:
-        index = len(self.episodes)
         buffer = io.BytesIO()
         np.savez(buffer, **episode)
-        atomic_write_bytes(self.directory / f"{index:06d}-{len(episode['reward'])}.npz", buffer.getvalue())
+        atomic_write_bytes(self.directory / f"{self.written:06d}-{len(episode['reward'])}.npz", buffer.getvalue())
+        self.written += 1
         self.episodes.append(episode)
         if self.device:
             self.resident.append(self._to_device(episode))
+        if self.capacity is not None:
+            evicted = len(self.episodes) - self._newest_within_capacity([len(e["reward"]) for e in self.episodes])
+            del self.episodes[:evicted], self.resident[:evicted]
 
     def draw(self, batch_size: int, length: int, rng: np.random.Generator) -> list[tuple[int, int]]:
         """(episode, start) of ``batch_size`` windows of ``length`` entries: an episode uniformly, then a

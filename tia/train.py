@@ -118,11 +118,13 @@ def to_batch(arrays: dict[str, np.ndarray | torch.Tensor], device: torch.device 
                  reward=move(arrays["reward"]), discount=move(arrays["discount"]))
 
 
-def replay_windows(config: Config) -> str:
-    """How the method's original samples training windows (:data:`tia.replay.WINDOWS`)."""
+def replay_options(config: Config) -> dict[str, Any]:
+    """How the method's original samples training windows (:data:`tia.replay.WINDOWS`) and how many
+    agent steps it keeps for them (V1: all)."""
     if isinstance(config.method, DreamerV2Method):
-        return "dreamerv2_ends" if config.method.oversample_ends else "dreamerv2"
-    return "dreamer"
+        return {"windows": "dreamerv2_ends" if config.method.oversample_ends else "dreamerv2",
+                "capacity": config.method.replay_capacity}
+    return {"windows": "dreamer", "capacity": None}
 
 
 def check_run_dir(run_dir: Path, config: Config) -> None:
@@ -156,7 +158,7 @@ class Trainer:
             torch.backends.cuda.matmul.allow_tf32 = torch.backends.cudnn.allow_tf32 = config.cuda.tf32
         self.agent = Agent(config, obs_shape, self.env.action_space.shape[0], self.device)
         on_device = self.device.type == "cuda" and config.cuda.replay_on_device
-        self.replay = Replay(run_dir / REPLAY, self.device if on_device else None, replay_windows(config))
+        self.replay = Replay(run_dir / REPLAY, self.device if on_device else None, **replay_options(config))
         self.sampler = np.random.default_rng(derive_seed(config.seed, REPLAY_SAMPLING))
         self.loop = LoopState(next_train=budget.prefill, next_eval=budget.prefill,
                               next_log=budget.log_every, next_checkpoint=budget.checkpoint_every,

@@ -19,6 +19,7 @@ method:
   train_noise: 0.0
   eval_noise: 0.001
   oversample_ends: true
+  replay_capacity: 2000000  # agent steps (8 GB of 64x64 frames); episodes stay on disk when evicted
 agent:
   model_lr: 2.0e-4
   actor_lr: 4.0e-5
