@@ -174,7 +174,8 @@ def test_crops_classes_hold_enough_distinct_clips_for_the_video_count_experiment
 
 
 def test_unknown_task_lists_the_valid_ones():
-    with pytest.raises(ConfigError, match="unknown DMC task 'cheetah_fly' for 'env.task'; valid choices: cartpole_swingup"):
+    message = "unknown DMC task 'cheetah_fly' for 'env.task'; valid choices: cartpole_swingup"
+    with pytest.raises(ConfigError, match=message):
         load(["env=dmc", "env.task=cheetah_fly"])
     with pytest.raises(ValueError, match="unknown DMC task"):
         DMCEnv("cheetah_fly")
