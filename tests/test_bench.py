@@ -30,10 +30,14 @@ def test_the_mini_preset_measures_the_miniature_experiments_settings():
     assert (config.model.width, config.agent.imagine_starts, config.agent.free_nats) == (0.5, 64, 1.0)
 
 
-def test_bench_measures_the_v2_methods_at_the_atari_size_and_skips_what_has_no_preset(capsys):
+def test_bench_measures_the_v2_methods_at_the_atari_size_and_skips_what_has_no_preset(capsys, tmp_path):
+    path = tmp_path / "bench.json"
     assert main(["--sizes", "atari", "--methods", "dreamer,tia_v2", "--batch", "2x8", "--repeats", "1",
-                 "--sections", "learner", "--devices", "cpu", "--threads", "1"]) == 0
+                 "--env-steps", "20", "--sections", "learner", "--devices", "cpu", "--threads", "1",
+                 "--json", str(path)]) == 0
     captured = capsys.readouterr()
     assert "skipping dreamer at the atari size: no model preset" in captured.err
     row = next(line for line in captured.out.splitlines() if line.startswith("tia_v2 "))
     assert "| 30,906,908 " in row and "| 0% " not in row.split("|")[8]  # the adversaries' share is measured
+    [result] = json.loads(path.read_text())
+    assert result["collect_env_steps_per_s"] > 0  # Atari collection with the paper-size TIA-V2 policy

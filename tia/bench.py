@@ -34,6 +34,8 @@ SIZES = {
 #: Presets: the experiment whose settings (budget, overrides) a preset measures, and its size and threads.
 PRESETS = {"mini": {"experiment": "mini_manyworld", "size": "manyworld", "threads": 1}}
 MATMUL_SIZE = 4096
+#: Sizes whose env collection is timed with the size's policy (DMC's envs: ``--sections envs``).
+COLLECTED_SIZES = ("manyworld", "atari")
 
 
 def preset_overrides(name: str) -> list[str]:
@@ -140,7 +142,7 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
               "achieved_gflops": flops / total / 1e9, "matmul_gflops": limit,
               "fraction_of_matmul": flops / total / 1e9 / limit}
     result["train_step_s"] = _train_step_time(agent, config, device, batch_size, length, obs_shape, repeats)
-    if size == "manyworld":
+    if size in COLLECTED_SIZES:
         result["collect_env_steps_per_s"] = _collection_rate(agent, config, env_steps)
     if device.startswith("cuda"):
         result["peak_gpu_mem_gib"] = torch.cuda.max_memory_allocated() / 2**30
@@ -289,7 +291,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     parser.add_argument("--batch", default=None, help="BxT (default: the paper's 50x50)")
     parser.add_argument("--repeats", type=int, default=3, help="timed updates per configuration (median)")
-    parser.add_argument("--env-steps", type=int, default=500, help="collection steps timed at the ManyWorld size")
+    parser.add_argument("--env-steps", type=int, default=500,
+                        help="agent steps of collection timed at the ManyWorld and Atari sizes")
     parser.add_argument("--json", default=None, help="also write the results to this file")
     parser.add_argument("--sections", default="learner,envs", help="learner, envs (DMC env throughput)")
     parser.add_argument("--env-agent-steps", type=int, default=300, help="timed steps per DMC env")
