@@ -21,12 +21,13 @@ from typing import Any
 
 from tia.rundir import atomic_write_text
 
-from pipeline.experiments import Experiment, ExperimentError, load
+from pipeline.experiments import Experiment, ExperimentError, load, read_spec
 from pipeline.store import Store
 
 REPORT = "README.md"
-#: The cheap variant whose cost the report names beside the experiment's own.
-SMOKE = "budget=smoke"
+#: The cheaper budgets whose costs the report names beside the experiment's own: cpu where the
+#: experiment declares what it changes there (``budgets: {cpu: ...}``), smoke wherever it loads.
+VARIANTS = ("cpu", "smoke")
 
 
 @dataclasses.dataclass
@@ -47,19 +48,23 @@ def _cost(experiment: Experiment) -> str:
 
 
 @functools.lru_cache(maxsize=None)
-def _smoke_cost(name: str) -> str | None:
-    """An experiment's cost at the smoke budget (loaded once, however many outputs list it)."""
+def _variant_cost(name: str, budget: str) -> str | None:
+    """An experiment's cost at one of :data:`VARIANTS` (loaded once, however many outputs list it)."""
+    if budget == "cpu" and "cpu" not in (read_spec(name).get("budgets") or {}):
+        return None
     try:
-        return _cost(load(name, [SMOKE]))
+        return _cost(load(name, [f"budget={budget}"]))
     except ExperimentError:
-        return None  # an experiment whose cells the smoke schedule cannot hold: its own cost is enough
+        return None  # an experiment whose cells that schedule cannot hold: its own cost is enough
 
 
 def _command(experiment: Experiment) -> str:
-    """The command that produces an experiment's outputs, with its cost at its budget and at smoke."""
-    text = f"`{experiment.command}` ({_cost(experiment)} at budget `{experiment.budget}`"
-    smoke = _smoke_cost(experiment.name) if experiment.budget != "smoke" else None
-    return text + (f"; `{SMOKE}`: {smoke}" if smoke else "") + ")"
+    """The command that produces an experiment's outputs, with its cost at its budget and the cheaper ones."""
+    costs = [f"{_cost(experiment)} at budget `{experiment.budget}`"]
+    for budget in VARIANTS:
+        cost = _variant_cost(experiment.name, budget) if budget != experiment.budget else None
+        costs += [f"`budget={budget}`: {cost}"] if cost else []
+    return f"`{experiment.command}` ({'; '.join(costs)})"
 
 
 def _provenance(experiment: Experiment, store: Store) -> str:
@@ -143,7 +148,7 @@ def write(rendered: list[Rendered], store: Store) -> Path:
              "this project reproduces, built by `python -m pipeline figures` from the aggregates in `results/`. "
              "Each number comes from a run this project made; the paper's own numbers come from "
              "`results/paper_reference.yaml` and stand beside ours, never instead. The whole paper is "
-             "`python -m pipeline run paper` (`paper_dmc`, `paper_manyworld`).", "",
+             "`python -m pipeline run paper` (`paper_dmc`, `paper_manyworld`, `paper_atari`).", "",
              "## Claims", "",
              "Each claim is a check computed from our aggregates: a comparison holds when Welch's two-sided t-test "
              "finds the claimed difference at p < 0.05 (needs 2 runs a side); otherwise it does not hold, or has "

@@ -1,7 +1,9 @@
 # The paper's own numbers: Fu, Yang, Agrawal, Jaakkola, "Learning Task Informed Abstractions",
 # ICML 2021 (arXiv 2106.15612). Each entry says where in the paper it stands.
 # These are shown BESIDE this project's numbers in the rendered tables, never instead of them;
-# no other file of the project carries a paper number.
+# no other file of the project carries a paper number. The one entry that is not the paper's own:
+# fig7.baselines, the published scores of other methods that the paper's Fig. 7 draws beside its
+# bars, each naming its source.
 
 table4:
   source: "Appendix, Table 4 (tab:transfer_many): ManyWorld transfer to three distraction blocks; mean +/- std over seeds"
@@ -82,6 +84,18 @@ fig6:
 fig7:
   source: "Fig. 7 (fig:atari): Atari at 100M steps"
   shows: "TIA improves on DreamerV2 in Demon Attack, Robotank and Yars Revenge."
+  # The figure also draws DreamerV2 at 200M frames, DQN and Rainbow at 200M; its text gives none of
+  # their numbers. DQN and Rainbow below are the sticky-action scores of the baselines file of the
+  # DreamerV2 code the paper builds on (probably what the figure draws, not checked against it).
+  # DreamerV2 at 200M frames is left out: that repository publishes its learning curves
+  # (scores/atari-dreamerv2.json), and which point of them the figure shows is not stated.
+  baselines:
+    - label: "DQN, 200M frames"
+      source: "danijar/dreamerv2 scores/baselines.json (commit 650e92d854e38f34aa57475eb1364c5926a18665), key dqn_sticky_2e8"
+      scores: {demon_attack: 6361.58, robotank: 59.77, yars_revenge: 23909.38}
+    - label: "Rainbow, 200M frames"
+      source: "danijar/dreamerv2 scores/baselines.json (commit 650e92d854e38f34aa57475eb1364c5926a18665), key rainbow_sticky_2e8"
+      scores: {demon_attack: 17071.26, robotank: 65.52, yars_revenge: 45542.03}
 fig8:
   source: "Fig. 8 (fig:reward_dissociation): reward NLL during learning"
   shows: "The distractor model's reward NLL follows the mean predictor's, while the task model's stays just above the 0.92 lower bound."

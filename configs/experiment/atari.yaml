@@ -8,6 +8,7 @@ budget: paper
 seeds: [0, 1, 2]
 budgets:
   smoke: {seeds: [0], episodes: 1, overrides: [model.width=0.25]}
+  cpu: {seeds: [0, 1], episodes: 5, overrides: [model.width=0.25, agent.imagine_starts=64]}
 grid:
   env: [atari]
   env.game: [demon_attack, robotank, yars_revenge]

@@ -6,6 +6,7 @@ budget: paper
 seeds: [0]
 budgets:
   smoke: {seeds: [0], episodes: 1, overrides: [model.width=0.25]}
+  cpu: {seeds: [0], episodes: 5, overrides: [model.width=0.25, agent.imagine_starts=64]}
 cells:
   - {method: tia_v2, env: atari, env.game: robotank}
 evaluations:

@@ -1,5 +1,5 @@
 """Figures drawn from curves and final returns: learning curves (Figs. 6, 9a, 10, 11), reward
-dissociation (Fig. 8), model capacity (Figs. 1 and 9c), final returns per task (Fig. 7) and per
+dissociation (Fig. 8), model capacity (Figs. 1 and 9c), final returns per game (Fig. 7) and per
 number of videos (Fig. 9b)."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pipeline.renderers import Context, register
 from pipeline.renderers.claims import (ALPHA, FAILS, HOLDS, MIN_RUNS, NO_DATA, Finding, claim, compare, matches,
                                        paper_cell)
 from pipeline.renderers.common import (first_evaluation_returns, mean_band, method_colour, panel_key, policy_label,
-                                       pyplot, save_figure)
+                                       pyplot, save_figure, seaborn)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -187,9 +187,9 @@ def _has_finals(column: str | None = None):
     return check
 
 
-def final_bars(ctx: Context, paper_id: str, x: str, title: str, xlabel: str) -> list[Path]:
+def final_returns_against(ctx: Context, paper_id: str, x: str, title: str, xlabel: str) -> list[Path]:
     finals = first_evaluation_returns(ctx)
-    backgrounds = finals["background"].astype(object).fillna("-")  # all missing (float NaN) on Atari
+    backgrounds = finals["background"].astype(object).fillna("-")  # missing (float NaN) on ManyWorld
     groups = list(dict.fromkeys(backgrounds))
     fig, axes = panel_grid(len(groups))
     provenance: dict[str, Any] = {}
@@ -200,7 +200,7 @@ def final_bars(ctx: Context, paper_id: str, x: str, title: str, xlabel: str) -> 
             ax.errorbar(stats[x].astype(str), stats["mean"], yerr=stats["std"].fillna(0), marker="o", capsize=3,
                         label=policy_label(method), color=method_colour(method))
             provenance[f"{group}/{method}"] = rows["run"].tolist()
-        background = f"background: {group}; " if group != "-" else ""  # Atari has none
+        background = f"background: {group}; " if group != "-" else ""
         ax.set_title(f"{background}{_seeds(part, ['method', x])}", fontsize=9)
     finish_figure(fig, axes, xlabel, "final return (mean ± std over seeds)", title)
     return save_figure(ctx, paper_id, fig, provenance)
@@ -209,13 +209,41 @@ def final_bars(ctx: Context, paper_id: str, x: str, title: str, xlabel: str) -> 
 for _id in ("fig1", "fig9c"):
     register(_id, "Final return against model size (width multiplier), clean vs video background", "figure",
              "final evaluations of runs at several model.width values", _has_finals("width"))(
-        lambda ctx, _id=_id: final_bars(ctx, _id, "width", "Model capacity", "model width multiplier"))
+        lambda ctx, _id=_id: final_returns_against(ctx, _id, "width", "Model capacity", "model width multiplier"))
 
 
-@register("fig7", "Final returns per task (Atari games in the paper)", "figure",
+#: Line styles of Fig. 7's published baselines, in the order results/paper_reference.yaml lists them.
+BASELINE_STYLES = ("--", ":", "-.")
+
+
+@register("fig7", "Final returns per game (Atari in the paper), beside published baselines", "figure",
           "final evaluations on several tasks", _has_finals("task"))
 def fig7(ctx: Context) -> list[Path]:
-    return final_bars(ctx, "fig7", "task", "Final return per task", "task")
+    """One panel per game (scores differ by orders of magnitude between games): a bar per method
+    (mean and std over seeds, each seed a dot) and a line per baseline the paper draws beside its
+    bars, from ``fig7.baselines`` of the reference file, where it has one for the game."""
+    finals = first_evaluation_returns(ctx).assign(policy=lambda f: f["method"].map(policy_label))
+    games = list(dict.fromkeys(finals["task"]))
+    order = list(dict.fromkeys(finals["policy"]))
+    palette = {policy_label(m): method_colour(m) for m in dict.fromkeys(finals["method"])}
+    baselines = (ctx.reference("fig7") or {}).get("baselines", [])
+    sns = seaborn()
+    fig, axes = panel_grid(len(games))
+    provenance: dict[str, Any] = {"runs": {}, "baselines": {}}
+    for ax, game in zip(axes, games):
+        rows = finals[finals["task"] == game]
+        sns.barplot(data=rows, x="policy", y="value", hue="policy", order=order, palette=palette, errorbar="sd",
+                    capsize=0.1, legend=False, ax=ax)
+        sns.stripplot(data=rows, x="policy", y="value", order=order, color="black", size=3, ax=ax)
+        drawn = {b["label"]: b["scores"][game] for b in baselines if game in b["scores"]}
+        for style, (label, score) in zip(BASELINE_STYLES, drawn.items()):
+            ax.axhline(score, color="grey", linestyle=style, linewidth=1, label=label)
+        ax.set_title(f"{game}; {_seeds(rows, ['method'])}", fontsize=9)
+        provenance["baselines"][game] = drawn
+        for method, part in rows.groupby("method", sort=False):
+            provenance["runs"][f"{game}/{method}"] = part["run"].tolist()
+    finish_figure(fig, axes, "", "final return (mean ± std over seeds)", "Final return per game")
+    return save_figure(ctx, "fig7", fig, provenance)
 
 
 @register("fig9b", "Final returns against the number of background videos (box plot)", "figure",

@@ -133,3 +133,12 @@ def test_the_paper_level_experiments_name_every_output_of_their_benchmark(name, 
     # Dreamer-Inverse is in the ManyWorld and DMC panels of Fig. 6, as in the paper.
     fig6 = [part for part in experiment.parts if "fig6" in part.outputs]
     assert {"dreamer", "tia", "inverse"} <= {r.labels["method"] for part in fig6 for r in part.runs}
+
+
+def test_the_atari_miniature_keeps_fig7s_structure_at_minutes_per_run():
+    paper, cpu = experiments.load("paper_atari"), experiments.load("paper_atari", ["budget=cpu"])
+    cells = {(r.labels["task"], r.labels["method"]) for r in cpu.runs}
+    assert cells == {(r.labels["task"], r.labels["method"]) for r in paper.runs} and len(cells) == 6
+    assert len(cpu.runs) == 12  # two seeds of each cell; Fig. 4's Robotank run is atari's seed 0
+    for run in cpu.runs:  # budget=cpu on Atari (configs/budget_env/atari_cpu.yaml), not V1's DMC schedule
+        assert (run.config.budget.steps, run.config.env.time_limit, run.config.model.width) == (40000, 10000, 0.25)

@@ -56,5 +56,7 @@ def test_paper_atari_at_the_smoke_budget_renders_figs_7_and_4(store, capsys):
     capsys.readouterr()
     for part, output in (("atari+budget-smoke", "fig7"), ("atari_rendering+budget-smoke", "fig4")):
         assert (store.figure_dir(part) / f"{output}.png").is_file(), (part, output)
-    runs = json.loads((store.figure_dir("atari+budget-smoke") / "fig7.json").read_text())
-    assert {method: len(keys) for method, keys in runs.items()} == {"-/dreamerv2": 3, "-/tia_v2": 3}  # 3 games each
+    runs = json.loads((store.figure_dir("atari+budget-smoke") / "fig7.json").read_text())["runs"]
+    assert {cell: len(keys) for cell, keys in runs.items()} == {
+        f"{game}/{method}": 1 for game in ("demon_attack", "robotank", "yars_revenge")
+        for method in ("dreamerv2", "tia_v2")}

@@ -153,3 +153,13 @@ def test_a_figure_labels_its_axes_once_and_has_one_legend_with_every_line():
     assert all(ax.get_legend() is None for ax in axes)
     (legend,) = fig.legends
     assert [text.get_text() for text in legend.get_texts()] == ["Dreamer", "TIA"]
+
+
+def test_fig7_has_a_panel_per_game_with_the_published_baselines_where_the_reference_has_them(store):
+    rows = [{"method": method, "env": "atari", "task": game, "seed": seed, "run": f"{game}-{method}-{seed}",
+             "source": "eval", "eval": "in_domain", "metric": "return", "value": 10.0 * seed}
+            for game in ("demon_attack", "pong") for method in ("dreamerv2", "tia_v2") for seed in (0, 1)]
+    sidecar = render(store, "fig7", pd.DataFrame(rows).reindex(columns=COLUMNS))
+    assert sidecar["runs"]["pong/tia_v2"] == ["pong-tia_v2-0", "pong-tia_v2-1"] and len(sidecar["runs"]) == 4
+    assert sidecar["baselines"] == {"demon_attack": {"DQN, 200M frames": 6361.58, "Rainbow, 200M frames": 17071.26},
+                                    "pong": {}}  # the reference file has the paper's three games only
