@@ -3,8 +3,8 @@ description: >-
   Attack, Robotank, Yars Revenge; the list is the grid below), at budget=paper on Atari: 100M frames
   as the paper states (the original config runs 3e7). The paper does not state its seeds; we run 3.
   GPU work. budget=cpu is its CPU miniature (two seeds, width 0.25, 40,000 frames: minutes per
-  run, 2,500 times fewer frames than the paper); budget=smoke checks the whole structure in minutes (one
-  seed, width 0.25).
+  run, 2,500 times fewer frames than the paper); budget=smoke checks the whole structure in
+  minutes (one seed, width 0.25).
 outputs: [fig7]
 budget: paper
 seeds: [0, 1, 2]
