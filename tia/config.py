@@ -448,6 +448,33 @@ def env_from_dict(values: dict[str, Any]) -> EnvConfig:
     return env
 
 
+def parse_command_options(args: list[str], options: tuple[str, ...], integers: tuple[str, ...] = ()
+                          ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(options, env key overrides) of a command's ``key=value`` arguments: ``env.<key>=<yaml>``
+    changes an env key, a key of ``options`` is an option (those in ``integers`` parsed as
+    integers), anything else fails with the valid keys."""
+    import yaml
+
+    found: dict[str, Any] = {}
+    env_overrides: dict[str, Any] = {}
+    for arg in args:
+        key, sep, value = arg.partition("=")
+        if not sep:
+            raise ConfigError(f"expected key=value, got '{arg}'")
+        if key.startswith("env."):
+            env_overrides[key[4:]] = yaml.safe_load(value)
+        elif key in integers:
+            try:
+                found[key] = int(value)
+            except ValueError:
+                raise ConfigError(f"'{key}' must be an integer, got {value!r}") from None
+        elif key in options:
+            found[key] = value
+        else:
+            raise ConfigError(f"unknown option '{key}'; valid: {', '.join(options)}, env.<key>")
+    return found, env_overrides
+
+
 def env_preset(name: str) -> dict[str, Any]:
     """The values of an env preset (``configs/env/<name>.yaml``) alone: an env without a method or
     model sizes (a scripted policy's, the preview's)."""

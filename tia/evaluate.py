@@ -26,10 +26,10 @@ from pathlib import Path
 from typing import Any
 
 import torch
-import yaml
 
 from tia.agents.agent import Agent
-from tia.config import Config, ConfigError, EnvConfig, env_from_dict, env_preset, from_dict, hydra_flags, to_dict
+from tia.config import (Config, ConfigError, EnvConfig, env_from_dict, env_preset, from_dict, hydra_flags,
+                        parse_command_options, to_dict)
 from tia.envs import make_env
 from tia.envs.policies import SCRIPTED_POLICIES, Policy
 from tia.returns import mean_std
@@ -130,23 +130,7 @@ INTEGER_OPTIONS = ("episodes", "episode_seed", "env_seed")
 
 
 def _parse(args: list[str]) -> tuple[dict[str, Any], dict[str, Any]]:
-    options: dict[str, Any] = {}
-    env_overrides: dict[str, Any] = {}
-    for arg in args:
-        key, sep, value = arg.partition("=")
-        if not sep:
-            raise ConfigError(f"expected key=value, got '{arg}'")
-        if key.startswith("env."):
-            env_overrides[key[4:]] = yaml.safe_load(value)
-        elif key in INTEGER_OPTIONS:
-            try:
-                options[key] = int(value)
-            except ValueError:
-                raise ConfigError(f"'{key}' must be an integer, got {value!r}") from None
-        elif key in OPTIONS:
-            options[key] = value
-        else:
-            raise ConfigError(f"unknown option '{key}'; valid: {', '.join(OPTIONS)}, env.<key>")
+    options, env_overrides = parse_command_options(args, OPTIONS, INTEGER_OPTIONS)
     if ("run_dir" in options) == ("policy" in options):
         raise ConfigError("give exactly one of run_dir=<dir> or policy=<random|servo>")
     return options, env_overrides

@@ -35,4 +35,6 @@ def test_preview_shows_grayscale_atari_frames_and_refuses_unknown_options(tmp_pa
     sheet = np.asarray(Image.open(out.with_suffix(".png")))
     assert sheet.shape == (64 * 2, 8 * 64 * 2, 3) and np.array_equal(sheet[..., 0], sheet[..., 2])
     assert preview.main(["method=tia"]) == 2
-    assert "unknown option 'method'; valid: env, env.<key>, frames, out, seed" in capsys.readouterr().err
+    assert "unknown option 'method'; valid: env, frames, out, seed, env.<key>" in capsys.readouterr().err
+    assert preview.main(["frames=many"]) == 2
+    assert "'frames' must be an integer, got 'many'" in capsys.readouterr().err

@@ -12,16 +12,15 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-import yaml
 
-from tia.config import ConfigError, env_from_dict, env_preset
+from tia.config import ConfigError, env_from_dict, env_preset, parse_command_options
 from tia.envs import make_env
 from tia.envs.policies import RandomPolicy
 
-OPTIONS = ("frames", "out", "seed")
+OPTIONS = ("env", "frames", "out", "seed")
+INTEGER_OPTIONS = ("frames", "seed")
 
 
 def collect(env, frames: int, seed: int) -> np.ndarray:
@@ -62,35 +61,16 @@ def write_mp4(frames: np.ndarray, path: Path, fps: int = 25, scale: int = 4) -> 
         container.mux(stream.encode(None))
 
 
-def _parse(args: list[str]) -> tuple[dict[str, str], str, dict[str, Any]]:
-    """(options, env preset, env key overrides) of ``key=value`` arguments."""
-    options: dict[str, str] = {}
-    preset, env_overrides = "manyworld", {}
-    for arg in args:
-        key, sep, value = arg.partition("=")
-        if not sep:
-            raise ConfigError(f"expected key=value, got '{arg}'")
-        if key in OPTIONS:
-            options[key] = value
-        elif key == "env":
-            preset = value
-        elif key.startswith("env."):
-            env_overrides[key[4:]] = yaml.safe_load(value)
-        else:
-            raise ConfigError(f"unknown option '{key}'; valid: env, env.<key>, {', '.join(OPTIONS)}")
-    return options, preset, env_overrides
-
-
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if any(a in ("-h", "--help") for a in args):
         print(__doc__)
         return 0
     try:
-        options, preset, env_overrides = _parse(args)
-        config = env_from_dict({**env_preset(preset), **env_overrides})
-        frames, seed = int(options.get("frames", 48)), int(options.get("seed", 0))
-    except (ConfigError, ValueError) as error:
+        options, env_overrides = parse_command_options(args, OPTIONS, INTEGER_OPTIONS)
+        config = env_from_dict({**env_preset(options.get("env", "manyworld")), **env_overrides})
+        frames, seed = options.get("frames", 48), options.get("seed", 0)
+    except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     env = make_env(config, seed)
