@@ -96,6 +96,19 @@ def _line_label(keys: list[str], values: tuple) -> str:
 
 #: Line styles of the training conditions one method is drawn in (colours stay the method's).
 STYLES = ("-", "--", ":", "-.")
+#: A learning curve has converged when its mean over seeds moves (max - min) by less than this share
+#: of its final value over the last fifth of training (the evaluations at or after 80 % of its last step).
+CONVERGED_MOVE = 0.05
+
+
+def last_fifth_move(part: pd.DataFrame) -> float:
+    """How far a curve's mean over seeds moves over the last fifth of training, as a share of its
+    final value (inf when the final value is 0 and the curve still moves)."""
+    mean = part.groupby("step")["value"].mean().sort_index()  # (evaluation steps,)
+    last = mean[mean.index >= 0.8 * mean.index.max()]
+    move = float(last.max() - last.min())
+    final = abs(float(mean.iloc[-1]))
+    return move / final if final else (0.0 if move == 0 else float("inf"))
 
 
 def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, heading: str,
@@ -108,17 +121,25 @@ def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, heading:
     keys = [k for k in _line_keys(frame) if k != key]  # the panel says it
     conditions = list(dict.fromkeys(tuple(map(str, v)) for v in frame[keys[1:]].itertuples(index=False)))
     fig, axes = panel_grid(len(panels))
-    provenance: dict[str, Any] = {"metric": metric, "select": select or {}, "panels": {}}
+    provenance: dict[str, Any] = {"metric": metric, "select": select or {}, "panels": {}, "last_fifth_move": {}}
     for ax, panel in zip(axes, panels):
         rows = frame[frame[key] == panel]
-        provenance["panels"][str(panel)] = {}
+        provenance["panels"][str(panel)], moves = {}, {}
         for values, part in rows.groupby(keys, sort=False, dropna=False):
             label = _line_label(keys, values)
             style = STYLES[conditions.index(tuple(map(str, values[1:]))) % len(STYLES)]
             mean_band(ax, part, label, color=method_colour(values[0]), linestyle=style)
             provenance["panels"][str(panel)][label] = sorted(part["run"].dropna().unique().tolist())
+            moves[label] = last_fifth_move(part)
+        provenance["last_fifth_move"][str(panel)] = moves
+        ax.text(0.98, 0.02, "\n".join(f"{label}: {move:.0%}{' converged' if move < CONVERGED_MOVE else ''}"
+                                       for label, move in moves.items()),
+                transform=ax.transAxes, ha="right", va="bottom", fontsize=6, color="dimgrey")
         ax.set_title(f"{_panel_title(key, panel, rows)}; {_seeds(rows, keys)}", fontsize=9)
     finish_figure(fig, axes, "env steps", ylabel, f"{heading}: {_contents(frame, key)}")
+    fig.text(0.5, -0.08, "Bottom right of each panel: how far each mean curve moves over the last fifth of "
+             f"training, as a share of its final value (converged: under {CONVERGED_MOVE:.0%})",
+             ha="center", va="top", fontsize=7, color="dimgrey")
     return save_figure(ctx, paper_id, fig, provenance)
 
 

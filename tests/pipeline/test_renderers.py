@@ -1,10 +1,12 @@
 import json
 
 import pandas as pd
+import pytest
 
 from pipeline.aggregate import COLUMNS
 from pipeline.experiments import Evaluation, Experiment
 from pipeline.renderers import RENDERERS, Context
+from pipeline.renderers.curves import last_fifth_move
 from pipeline.stats import welch_t_test
 
 
@@ -62,6 +64,16 @@ def test_curves_never_pool_two_conditions_of_one_method(store):
                                            "TIA (video)": ["tia-video-0-0", "tia-video-0-1"]}
     assert set(lines(store, "fig10", frame)) == {"Dreamer (none)", "Dreamer (video)"}  # Dreamer only
     assert set(lines(store, "fig11", frame)) == {"TIA", "Dreamer"}  # video backgrounds only
+
+
+def test_learning_curves_say_how_far_each_mean_curve_moves_over_the_last_fifth_of_training(store):
+    rising = [{"step": step, "value": value, "run": run} for run, offset in (("a", -5.0), ("b", 5.0))
+              for step, value in zip(range(0, 1001, 100), [0, 10, 20, 30, 40, 50, 60, 70, 90, 95, 100])
+              for value in [value + offset]]  # two seeds around one mean: 90, 95, 100 in the last fifth
+    assert last_fifth_move(pd.DataFrame(rising)) == pytest.approx(0.10)
+    assert last_fifth_move(pd.DataFrame([{"step": s, "value": 0.0, "run": "a"} for s in (0, 1)])) == 0.0
+    frame = curves({("dreamer", "none", 0): [900.0], ("tia", "none", 0): [0.0]})  # +1 at step 2000
+    assert render(store, "fig6", frame)["last_fifth_move"]["cheetah_run"] == {"Dreamer": 0.0, "TIA": 0.0}
 
 
 def test_video_count_figures_split_by_count(store):
