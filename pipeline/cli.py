@@ -23,7 +23,7 @@ from tia.rundir import RunDirError, atomic_write_bytes, os_error_message
 
 from pipeline import report, runner, stamps
 from pipeline.executors import DebugExecutor, Executor, LocalExecutor
-from pipeline.experiments import Experiment, ExperimentError, available, load
+from pipeline.experiments import Experiment, ExperimentError, available, load, read_spec
 from pipeline.slurm import SLURM_FLAGS, SLURM_KEYS, SlurmExecutor, SlurmSettings
 from pipeline.store import Store
 
@@ -184,7 +184,8 @@ def render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str],
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
-    """Render the experiments named (default: all); with none named, also Table 2 and the report."""
+    """Render the experiments named (default: all, and each budget of their ``budgets`` whose results
+    folder exists); with none named, also Table 2 and the report."""
     store = _store(args)
     names = args.experiments or available()
     parts: dict[str, Experiment] = {}  # every plain experiment once, however many composed ones include it
@@ -192,6 +193,12 @@ def cmd_figures(args: argparse.Namespace) -> int:
         experiment = load(name, args.overrides if args.experiments else [])
         check_outputs(experiment)
         parts.update({part.output_name: part for part in experiment.parts if part.output_name not in parts})
+    if not args.experiments:  # the report also shows the budgets an experiment declares, where results hold them
+        for part in list(parts.values()):
+            for budget in read_spec(part.name).get("budgets") or {}:
+                variant = load(part.name, [f"budget={budget}"])
+                if (store.root / variant.output_name).is_dir() and variant.output_name not in parts:
+                    parts[variant.output_name] = variant
     check_writable(store.root, store.figures)
     rendered = []
     for experiment in parts.values():

@@ -255,7 +255,7 @@ def fig7(ctx: Context) -> list[Path]:
         rows = finals[finals["task"] == game]
         sns.barplot(data=rows, x="policy", y="value", hue="policy", order=order, palette=palette, errorbar="sd",
                     capsize=0.1, legend=False, ax=ax)
-        sns.stripplot(data=rows, x="policy", y="value", order=order, color="black", size=3, ax=ax)
+        sns.stripplot(data=rows, x="policy", y="value", order=order, color="black", size=3, jitter=False, ax=ax)
         drawn = {b["label"]: b["scores"][game] for b in baselines if game in b["scores"]}
         for style, (label, score) in zip(BASELINE_STYLES, drawn.items()):
             ax.axhline(score, color="grey", linestyle=style, linewidth=1, label=label)
