@@ -23,7 +23,7 @@ from tia.rundir import RunDirError, atomic_write_bytes, os_error_message
 
 from pipeline import report, runner, stamps
 from pipeline.executors import DebugExecutor, Executor, LocalExecutor
-from pipeline.experiments import Experiment, ExperimentError, available, load, read_spec
+from pipeline.experiments import Experiment, ExperimentError, available, load, read_spec, variant_name
 from pipeline.slurm import SLURM_FLAGS, SLURM_KEYS, SlurmExecutor, SlurmSettings
 from pipeline.store import Store
 
@@ -196,9 +196,10 @@ def cmd_figures(args: argparse.Namespace) -> int:
     if not args.experiments:  # the report also shows the budgets an experiment declares, where results hold them
         for part in list(parts.values()):
             for budget in read_spec(part.name).get("budgets") or {}:
-                variant = load(part.name, [f"budget={budget}"])
-                if (store.root / variant.output_name).is_dir() and variant.output_name not in parts:
-                    parts[variant.output_name] = variant
+                cli = [f"budget={budget}"]
+                folder = f"{part.name}+{variant_name(cli)}"
+                if (store.root / folder).is_dir() and folder not in parts:
+                    parts[folder] = load(part.name, cli)
     check_writable(store.root, store.figures)
     rendered = []
     for experiment in parts.values():
