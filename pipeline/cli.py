@@ -23,7 +23,7 @@ from tia.rundir import RunDirError, atomic_write_bytes, os_error_message
 
 from pipeline import report, runner, stamps
 from pipeline.executors import DebugExecutor, Executor, LocalExecutor
-from pipeline.experiments import Experiment, ExperimentError, available, load, read_spec, variant_name
+from pipeline.experiments import Experiment, ExperimentError, available, load, output_name, read_spec
 from pipeline.slurm import SLURM_FLAGS, SLURM_KEYS, SlurmExecutor, SlurmSettings
 from pipeline.store import Store
 
@@ -197,7 +197,7 @@ def cmd_figures(args: argparse.Namespace) -> int:
         for part in list(parts.values()):
             for budget in read_spec(part.name).get("budgets") or {}:
                 cli = [f"budget={budget}"]
-                folder = f"{part.name}+{variant_name(cli)}"
+                folder = output_name(part.name, cli)
                 if (store.root / folder).is_dir() and folder not in parts:
                     parts[folder] = load(part.name, cli)
     check_writable(store.root, store.figures)

@@ -122,9 +122,8 @@ class Experiment:
 
     @property
     def output_name(self) -> str:
-        """The folder of its aggregates and figures: the name, plus the command-line overrides when
-        there are any, so that ``mini_manyworld budget=smoke`` never overwrites ``mini_manyworld``."""
-        return f"{self.name}+{variant_name(self.cli)}" if self.cli else self.name
+        """The folder of its aggregates and figures (:func:`output_name`)."""
+        return output_name(self.name, self.cli)
 
     @property
     def command(self) -> str:
@@ -132,6 +131,13 @@ class Experiment:
 
     def run_by_key(self) -> dict[str, Run]:
         return {run.key: run for run in self.runs}
+
+
+def output_name(name: str, cli: list[str]) -> str:
+    """The folder of an experiment's aggregates and figures: the name, plus the command-line
+    overrides when there are any, so that ``mini_manyworld budget=smoke`` never overwrites
+    ``mini_manyworld``."""
+    return f"{name}+{variant_name(cli)}" if cli else name
 
 
 def variant_name(cli: list[str]) -> str:
