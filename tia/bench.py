@@ -79,10 +79,12 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
 
     from tia.agents.agent import Agent
     from tia.config import load
+    from tia.malloc import retain_freed_memory
     from tia.train import to_batch
 
     if threads:
         torch.set_num_threads(threads)
+    retain_freed_memory()  # as the trainer does
     size_overrides, obs_shape, action_dim = SIZES[size]
     config = load([f"method={method}", f"model={size}_{method}", *size_overrides, *overrides])
     batch_size, length = batch or (config.budget.batch_size, config.budget.batch_length)

@@ -30,6 +30,7 @@ from tia.config import (Config, ConfigError, DreamerV2Method, first_difference, 
                         next_threshold, to_dict)
 from tia.envs import make_env
 from tia.envs.policies import RandomPolicy
+from tia.malloc import retain_freed_memory
 from tia.media import write_reconstructions
 from tia.provenance import Provenance
 from tia.replay import Replay
@@ -148,6 +149,7 @@ class Trainer:
         budget = config.budget
         if config.threads:
             torch.set_num_threads(config.threads)
+        retain_freed_memory()  # process-wide too: see tia.malloc
         self.device = select_device(config.device)
         print(f"device: {self.device}", file=sys.stderr)
         torch.manual_seed(config.seed)

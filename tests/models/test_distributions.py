@@ -2,7 +2,7 @@ import torch
 from torch.distributions import Normal, TransformedDistribution
 from torch.distributions.transforms import TanhTransform
 
-from tia.models.distributions import TanhNormal, unit_normal_log_prob
+from tia.models.distributions import TanhNormal, image_log_likelihood, unit_normal_log_prob
 
 
 def test_tanh_normal_log_prob_matches_torch():
@@ -31,6 +31,15 @@ def test_mode_is_the_most_likely_sample_and_near_the_mean():
 def test_unit_normal_log_prob_includes_the_constant():
     x = torch.zeros(2, 4, 4, 3)
     torch.testing.assert_close(unit_normal_log_prob(x, x, 3), torch.full((2,), -0.5 * 48 * 1.8378770664093453))
+
+
+def test_image_log_likelihood_is_the_batch_mean_of_the_summed_unit_normal():
+    target, mean = torch.rand(2, 3, 4, 5, 3) - 0.5, torch.randn(2, 3, 4, 5, 3, requires_grad=True)
+    fused = image_log_likelihood(target, mean)
+    (grad,) = torch.autograd.grad(fused, mean)
+    expected = unit_normal_log_prob(target, mean, 3).mean()
+    torch.testing.assert_close(fused, expected)
+    torch.testing.assert_close(grad, torch.autograd.grad(expected, mean)[0])
 
 
 def test_bernoulli_log_prob_takes_soft_targets():

@@ -16,6 +16,18 @@ def test_encoder_decoder_shapes(size, depth, features):
     assert decoder(torch.randn(2, 3, 230)).shape == (2, 3, size, size, 6)
 
 
+@pytest.mark.parametrize("size", [32, 64])
+def test_encoder_output_equals_its_convolutions(size):
+    # At 32x32 the last conv covers its 3x3 input and runs as a matmul: same values as the conv.
+    torch.manual_seed(0)
+    encoder = ConvEncoder(8, size)
+    obs = torch.rand(5, size, size, 3) - 0.5
+    x = obs.permute(0, 3, 1, 2)
+    for conv in encoder.convs:
+        x = torch.relu(conv(x))
+    torch.testing.assert_close(encoder(obs), x.reshape(5, -1))
+
+
 def test_unsupported_image_size():
     with pytest.raises(ValueError, match="image size 48 not supported; valid: \\[32, 64\\]"):
         ConvEncoder(16, 48)

@@ -38,6 +38,21 @@ def test_split_first_layers_equal_the_concatenated_dense_layers():
     torch.testing.assert_close(post.std, F.softplus(post_pre_std) + 0.1)
 
 
+def test_observe_equals_one_obs_step_after_another():
+    # observe runs the prior's layers once on the whole sequence; each step must still be obs_step's.
+    torch.manual_seed(0)
+    rssm = RSSM(stoch=5, deter=7, hidden=6, action_dim=2, embed_dim=11)
+    embed, action = torch.randn(3, 4, 11), torch.randn(3, 4, 2)
+    post, prior = rssm.observe(embed, action)
+    prev = rssm.initial(3)
+    for t in range(4):
+        step_post, step_prior = rssm.obs_step(prev, action[:, t], embed[:, t])
+        for field in ("mean", "std", "deter"):
+            torch.testing.assert_close(getattr(step_post, field), getattr(post, field)[:, t])
+            torch.testing.assert_close(getattr(step_prior, field), getattr(prior, field)[:, t])
+        prev = post.map(lambda x: x[:, t])  # the sample observe fed forward
+
+
 def test_kl_matches_torch_distributions():
     post = State(torch.randn(4, 5), torch.rand(4, 5) + 0.1, torch.zeros(4, 5), torch.zeros(4, 3))
     prior = State(torch.randn(4, 5), torch.rand(4, 5) + 0.1, torch.zeros(4, 5), torch.zeros(4, 3))

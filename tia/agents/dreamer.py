@@ -6,7 +6,7 @@ import torch
 
 from tia.agents.world_model import Batch, SingleModelWorldModel
 from tia.config import AgentConfig, Config
-from tia.models.distributions import unit_normal_log_prob
+from tia.models.distributions import image_log_likelihood
 from tia.models.networks import ConvDecoder
 from tia.models.sizes import Sizes, task_sizes
 
@@ -23,7 +23,7 @@ class DreamerWorldModel(SingleModelWorldModel):
         return cls(task_sizes(config.model), config.agent, image_size, channels, action_dim)
 
     def observation_terms(self, feat: torch.Tensor, batch: Batch) -> tuple[torch.Tensor, dict]:
-        image_ll = unit_normal_log_prob(batch.obs, self.decoder(feat), 3).mean()
+        image_ll = image_log_likelihood(batch.obs, self.decoder(feat))
         return image_ll, {"image_loss": -image_ll.detach()}
 
     @torch.no_grad()

@@ -9,7 +9,7 @@ from torch import nn
 from tia.agents.optim import OptimGroup, Optimizers
 from tia.agents.world_model import Batch, LatentModel, WorldModel
 from tia.config import AgentConfig, Config, DreamerV2Method
-from tia.models.distributions import bernoulli_log_prob, categorical_entropy, unit_normal_log_prob
+from tia.models.distributions import bernoulli_log_prob, categorical_entropy, image_log_likelihood
 from tia.models.networks import MLP, ConvDecoder
 from tia.models.rssm import DiscreteRSSM, DiscreteState
 from tia.models.sizes import Sizes, task_sizes
@@ -86,7 +86,7 @@ class DreamerV2WorldModel(V2WorldModel):
     def compute_gradients(self, batch: Batch, optimizers: Optimizers) -> tuple[DiscreteState, dict]:
         post, prior, feat = self.task.observe(batch.obs, batch.action)
         kl_loss, metrics = balanced_kl_terms(self.task.rssm, post, prior, self.method)
-        image_ll = unit_normal_log_prob(batch.obs, self.decoder(feat), 3).mean()
+        image_ll = image_log_likelihood(batch.obs, self.decoder(feat))
         heads_ll, head_metrics = self.head_terms(feat, batch)
         loss = self.agent_config.kl_scale * kl_loss - image_ll - heads_ll
         loss.backward()

@@ -11,7 +11,7 @@ from torch import nn
 from tia.agents.optim import OptimGroup, Optimizers
 from tia.agents.world_model import Batch, LatentModel, WorldModel, frozen, head_log_likelihood, reward_head
 from tia.config import AgentConfig, Config, TIAMethod
-from tia.models.distributions import unit_normal_log_prob
+from tia.models.distributions import image_log_likelihood
 from tia.models.networks import ConvDecoder, keras_init_
 from tia.models.rssm import State
 from tia.models.sizes import Sizes, distractor_sizes, task_sizes
@@ -120,8 +120,8 @@ class TIAWorldModel(TaskDistractorPanels, WorldModel):
         with frozen(self.adversary):  # the distractor loss moves the features, never the adversary
             adversary_ll = -self._adversary_nll(feat_s, batch.reward)
 
-        joint_ll = unit_normal_log_prob(batch.obs, self.joint_decoder(feat, feat_s)["joint"], 3).mean()
-        only_ll = unit_normal_log_prob(batch.obs, self.distractor_only_decoder(feat_s), 3).mean()
+        joint_ll = image_log_likelihood(batch.obs, self.joint_decoder(feat, feat_s)["joint"])
+        only_ll = image_log_likelihood(batch.obs, self.distractor_only_decoder(feat_s))
         reward_ll, reward_metrics = self.reward_terms(feat, batch.reward)
         kl_loss, task_metrics = self.task.kl_terms(post, prior, cfg.free_nats)
         kl_loss_s, distractor_metrics = self.distractor.kl_terms(post_s, prior_s, cfg.free_nats, "distractor_")

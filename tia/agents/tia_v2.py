@@ -12,7 +12,7 @@ from tia.agents.optim import OptimGroup, Optimizers
 from tia.agents.tia import JointDecoder, TaskDistractorPanels, fit_head
 from tia.agents.world_model import Batch, LatentModel, frozen, head_log_likelihood
 from tia.config import AgentConfig, Config, TIAV2Method
-from tia.models.distributions import unit_normal_log_prob
+from tia.models.distributions import image_log_likelihood
 from tia.models.networks import ConvDecoder
 from tia.models.rssm import DiscreteState
 from tia.models.sizes import Sizes, distractor_sizes, task_sizes
@@ -85,8 +85,8 @@ class TIAV2WorldModel(TaskDistractorPanels, V2WorldModel):
         with frozen(self.adversary_reward, self.adversary_discount):  # J_S moves the features, not the adversaries
             adversary_nlls = {group: self._adversary_nll(group, feat_s, batch) for group in self.inner_groups}
 
-        joint_ll = unit_normal_log_prob(batch.obs, self.joint_decoder(feat, feat_s)["joint"], 3).mean()
-        only_ll = unit_normal_log_prob(batch.obs, self.distractor_only_decoder(feat_s), 3).mean()
+        joint_ll = image_log_likelihood(batch.obs, self.joint_decoder(feat, feat_s)["joint"])
+        only_ll = image_log_likelihood(batch.obs, self.distractor_only_decoder(feat_s))
         heads_ll, head_metrics = self.head_terms(feat, batch)
         kl_loss, task_metrics = balanced_kl_terms(self.task.rssm, post, prior, method)
         kl_loss_s, distractor_metrics = balanced_kl_terms(self.distractor.rssm, post_s, prior_s, method, "distractor_")

@@ -47,6 +47,16 @@ def unit_normal_log_prob(x: torch.Tensor, mean: torch.Tensor, event_dims: int) -
 
 
 @float32
+def image_log_likelihood(target: torch.Tensor, mean: torch.Tensor) -> torch.Tensor:
+    """Batch-mean log N(target; mean, 1) of images (*B, H, W, C), each summed over H, W, C: the
+    value of ``unit_normal_log_prob(target, mean, 3).mean()`` in one fused squared-error kernel
+    (forward and backward), which at the miniature's sizes is several times faster than its five
+    image-sized steps."""
+    images = target.shape[:-3].numel()
+    return -0.5 * F.mse_loss(mean, target, reduction="sum") / images - HALF_LOG_2PI * target.shape[-3:].numel()
+
+
+@float32
 def diag_gaussian_kl(mean1: torch.Tensor, std1: torch.Tensor, mean2: torch.Tensor,
                      std2: torch.Tensor) -> torch.Tensor:
     """KL(N(mean1, std1) || N(mean2, std2)) summed over the last dim."""

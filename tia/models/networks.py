@@ -13,6 +13,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from tia.models.transposed_conv import conv_transpose2d
+
 #: Per image size: encoder kernels, decoder kernels, and the flattened encoder output in units of d.
 #: 64x64 is the original's 64 -> 31 -> 14 -> 6 -> 2 (32d features), mirrored by 1 -> 5 -> 13 -> 30 -> 64.
 #: 32x32 is the original's kernel-3 encoder, 32 -> 15 -> 7 -> 3 -> 1 (8d features); the original has no
@@ -80,9 +82,16 @@ class ConvEncoder(nn.Module):
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         batch_shape = obs.shape[:-3]  # obs: (*B, H, W, C)
         x = to_nchw(obs.reshape(-1, *obs.shape[-3:]))
-        for conv in self.convs:
+        *hidden, last = self.convs
+        for conv in hidden:
             x = self.act(conv(x))
-        return x.reshape(*batch_shape, self.out_dim)  # (*B, E)
+        if x.shape[-2:] == last.kernel_size:
+            # A valid conv whose kernel covers its whole input is a matmul; the CPU conv kernels,
+            # above all their input gradient, are several times slower on this shape.
+            x = F.linear(to_nhwc(x).flatten(1), last.weight.permute(0, 2, 3, 1).flatten(1), last.bias)  # (N, E)
+        else:
+            x = last(x)
+        return self.act(x).reshape(*batch_shape, self.out_dim)  # (*B, E)
 
 
 class ConvDecoder(nn.Module):
@@ -114,7 +123,7 @@ class ConvDecoder(nn.Module):
         x = (x @ first.weight.reshape(self.in_dim, -1)).reshape(-1, first.out_channels, k, k)
         x = self.act(x + first.bias[None, :, None, None]).contiguous(memory_format=torch.channels_last)
         for i, deconv in enumerate(self.deconvs[1:], start=1):
-            x = deconv(x)
+            x = conv_transpose2d(x, deconv.weight, deconv.bias, deconv.stride[0])
             if i < len(self.deconvs) - 1:
                 x = self.act(x)
         x = to_nhwc(x)

@@ -107,40 +107,45 @@ class RSSM(nn.Module):
     def _embed_part(self, embed: torch.Tensor) -> torch.Tensor:
         return F.linear(embed, self.obs_in.weight[:, self.deter_size:], self.obs_in.bias)
 
-    def _prior(self, prev, action_part: torch.Tensor) -> State:
+    def _deter_step(self, prev, action_part: torch.Tensor) -> torch.Tensor:
+        """The GRU's next deterministic state (B, D) from the previous state and the action's part."""
         x = F.elu(F.linear(prev.stoch, self.img_in.weight[:, :self.stoch_size]) + action_part)
-        deter = self.cell(x, prev.deter)
+        return self.cell(x, prev.deter)
+
+    def _prior(self, deter: torch.Tensor) -> State:
+        """The prior p(s | h) of deterministic states (*B, D)."""
         return self._state(self.img_dist(F.elu(self.img_out(deter))), deter)
 
-    def _posterior(self, prior, embed_part: torch.Tensor) -> State:
-        x = F.elu(F.linear(prior.deter, self.obs_in.weight[:, :self.deter_size]) + embed_part)
-        return self._state(self.obs_dist(x), prior.deter)
+    def _posterior(self, deter: torch.Tensor, embed_part: torch.Tensor) -> State:
+        x = F.elu(F.linear(deter, self.obs_in.weight[:, :self.deter_size]) + embed_part)
+        return self._state(self.obs_dist(x), deter)
 
     def img_step(self, prev: State, action: torch.Tensor) -> State:
         """Prior one step ahead; action (B, A) is the action taken in ``prev``."""
-        return self._prior(prev, self._action_part(action))
+        return self._prior(self._deter_step(prev, self._action_part(action)))
 
     def obs_step(self, prev: State, action: torch.Tensor, embed: torch.Tensor) -> tuple[State, State]:
         """(posterior, prior) for one step; action (B, A) led into the observation embedded as (B, E)."""
         prior = self.img_step(prev, action)
-        return self._posterior(prior, self._embed_part(embed)), prior
+        return self._posterior(prior.deter, self._embed_part(embed)), prior
 
     def observe(self, embed: torch.Tensor, action: torch.Tensor,
                 start: State | None = None) -> tuple[State, State]:
         """Filter a sequence: embed (B, T, E), action (B, T, A) with action[:, t] leading into o_t.
 
-        Returns posterior and prior states with fields shaped (B, T, *).
+        Returns posterior and prior states with fields shaped (B, T, *). Only the GRU and the
+        posterior are stepped; the prior's layers, which the filter does not feed back, run once
+        on the whole sequence of deterministic states.
         """
         batch, length = embed.shape[:2]
         state = start if start is not None else self.initial(batch, embed.device)
-        action_parts, embed_parts = self._action_part(action), self._embed_part(embed)  # (B, T, H)
-        posts, priors = [], []
+        action_parts, embed_parts = self._action_part(action).unbind(1), self._embed_part(embed).unbind(1)  # T x (B, H)
+        posts = []
         for t in range(length):
-            prior = self._prior(state, action_parts[:, t])
-            state = self._posterior(prior, embed_parts[:, t])
+            state = self._posterior(self._deter_step(state, action_parts[t]), embed_parts[t])
             posts.append(state)
-            priors.append(prior)
-        return stack_states(posts, 1), stack_states(priors, 1)
+        post = stack_states(posts, 1)
+        return post, self._prior(post.deter)
 
     @staticmethod
     def kl(post: State, prior: State) -> torch.Tensor:
