@@ -88,7 +88,7 @@ class ConvEncoder(nn.Module):
         if x.shape[-2:] == last.kernel_size:
             # A valid conv whose kernel covers its whole input is a matmul; the CPU conv kernels,
             # above all their input gradient, are several times slower on this shape.
-            x = F.linear(to_nhwc(x).flatten(1), last.weight.permute(0, 2, 3, 1).flatten(1), last.bias)  # (N, E)
+            x = F.linear(x.flatten(1), last.weight.flatten(1), last.bias)  # (N, E); flattens x in (C, H, W) order
         else:
             x = last(x)
         return self.act(x).reshape(*batch_shape, self.out_dim)  # (*B, E)
