@@ -13,7 +13,8 @@ small channel counts is 2-4x slower than the same arithmetic done as other convo
 
 The backward pass is the adjoint convolution for the input gradient and the convolution's weight
 gradient with input and output exchanged, both bit for bit what autograd computes for
-``conv_transpose2d`` and faster than its own backward kernel at these sizes.
+``conv_transpose2d``; at these sizes it is as fast as autograd's own backward kernel or up to 20 %
+faster, except on 8 -> 6 channels (TIA's mask decoders at width 0.5), where it is 25 % slower.
 """
 
 from __future__ import annotations
@@ -37,6 +38,8 @@ def subpixel_weight(weight: torch.Tensor, stride: int) -> torch.Tensor:
 
 
 class _ConvTranspose2d(torch.autograd.Function):
+    """The transposed convolution of :func:`conv_transpose2d` on CPU, in the forms described above."""
+
     @staticmethod
     def forward(ctx, x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor, stride: int) -> torch.Tensor:
         x = x.contiguous(memory_format=torch.channels_last)  # (N, Cin, H, W)
