@@ -39,6 +39,8 @@ def test_identity_ignores_where_and_how_a_run_executes():
     (["budget.batch_length=400"], "'budget.batch_length' (400) exceeds an episode"),
     (["device=tpu"], "invalid value 'tpu' for 'device'"),
     (["method=dreamerv2", "env=atari", "method.replay_capacity=0"], "'method.replay_capacity' must be positive, got 0"),
+    (["method=tia", "model=manyworld_tia", "method.lambda_os_warmup=-5"],
+     "'method.lambda_os_warmup' must be 0 (none) or positive, got -5"),
 ])
 def test_bad_input_names_the_key_and_the_valid_choices(overrides, message):
     with pytest.raises(ConfigError) as error:

@@ -116,7 +116,7 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
         _sync(device)
         t0 = time.perf_counter()
         agent.optimizers.zero_grad()
-        post, _ = wm.compute_gradients(data, agent.optimizers)
+        post, _ = wm.compute_gradients(data, agent.optimizers, 0)
         _sync(device)
         t1 = time.perf_counter()
         start = agent.behavior.start_states(post)

@@ -91,6 +91,7 @@ class TIAMethod:
     name: Literal["tia"] = "tia"
     lambda_radv: float  # weight of the adversary's reward log-likelihood in the distractor loss
     lambda_os: float  # weight of the distractor-only reconstruction in the distractor loss
+    lambda_os_warmup: int  # env steps over which lambda_os rises linearly from 0 (0: lambda_os from the start)
     adversary_iters: int  # Adam steps of the adversarial reward head per update (num_reward_opt_iters)
     adversary_lr: float  # learning rate of the adversarial reward head (disen_reward_lr)
     distractor_kl_scale: float  # weight of the distractor model's KL term
@@ -414,6 +415,9 @@ def _check_consistency(config: Config) -> None:
     for key, value in positive.items():
         if value <= 0:
             raise ConfigError(f"'{key}' must be positive, got {value}")
+    warmup = getattr(config.method, "lambda_os_warmup", 0)
+    if warmup < 0:
+        raise ConfigError(f"'method.lambda_os_warmup' must be 0 (none) or positive, got {warmup}")
     episode_agent_steps = config.env.time_limit // config.env.action_repeat
     if budget.batch_length > episode_agent_steps + 1:
         raise ConfigError(f"'budget.batch_length' ({budget.batch_length}) exceeds an episode "

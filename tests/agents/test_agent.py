@@ -13,7 +13,7 @@ def test_actor_update_never_changes_world_model_weights(method):
     twin = copy.deepcopy(agent)  # TIA's adversary moves inside the update: start both from one state
     torch.manual_seed(0)
     twin.optimizers.zero_grad()
-    twin.world_model.compute_gradients(random_batch(), twin.optimizers)
+    twin.world_model.compute_gradients(random_batch(), twin.optimizers, 0)
     world_model_only = grads(twin.world_model)
     torch.manual_seed(0)
     agent.compute_gradients(random_batch())  # world model, then actor and value through imagination

@@ -46,7 +46,7 @@ def world_model_grads(wm, data, seed=0):
     torch.manual_seed(seed)
     optimizers = Optimizers(wm.optim_groups(), 1e-5, 100.0)
     optimizers.zero_grad()
-    _, metrics = wm.compute_gradients(data, optimizers)
+    _, metrics = wm.compute_gradients(data, optimizers, 0)
     return grads(wm), metrics, optimizers
 
 
@@ -109,7 +109,7 @@ def test_heads_learn_squashed_rewards_and_soft_discounts():
     losses = []
     for _ in range(100):
         optimizers.zero_grad()
-        _, metrics = wm.compute_gradients(data, optimizers)
+        _, metrics = wm.compute_gradients(data, optimizers, 0)
         optimizers.step("model")
         losses.append(metrics)
     post, _, feat = wm.task.observe(data.obs, data.action)

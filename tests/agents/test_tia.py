@@ -5,10 +5,10 @@ import torch
 from tests.agents.helpers import assert_same, differ, grads, params, random_batch, small_agent
 
 
-def world_model_grads(agent, seed=0):
+def world_model_grads(agent, seed=0, env_steps=0):
     torch.manual_seed(seed)
     agent.optimizers.zero_grad()
-    agent.world_model.compute_gradients(random_batch(), agent.optimizers)
+    agent.world_model.compute_gradients(random_batch(), agent.optimizers, env_steps)
     return grads(agent.world_model)
 
 
@@ -20,7 +20,7 @@ def test_one_backward_pass_equals_the_three_separate_losses():
     wm.load_state_dict({**wm.state_dict(), **start}, strict=False)
     agent.optimizers = type(agent.optimizers)(agent.groups, 1e-7, 100.0)  # fresh adversary Adam
     torch.manual_seed(0)
-    terms = wm.losses(random_batch(), agent.optimizers)
+    terms = wm.losses(random_batch(), agent.optimizers, 0)
     groups = {g.name: g.parameters() for g in agent.groups}
     expected = {}
     for group, loss in [("model", terms["task_loss"]), ("distractor", terms["distractor_loss"]),
@@ -68,6 +68,18 @@ def test_task_model_gets_no_gradient_from_the_distractor_only_decoder():
     assert_same(task(without), task(weighted))
     assert differ({k: v for k, v in without.items() if k.startswith("distractor.")},
                   {k: v for k, v in weighted.items() if k.startswith("distractor.")})
+
+
+def test_lambda_os_warmup_weighs_the_distractor_only_term_in_linearly():
+    half = world_model_grads(small_agent("tia", "method.lambda_os=1.0"))
+    warming = world_model_grads(small_agent("tia", "method.lambda_os=2.0", "method.lambda_os_warmup=1000"),
+                                env_steps=500)
+    full = world_model_grads(small_agent("tia", "method.lambda_os=2.0"))
+    warmed = world_model_grads(small_agent("tia", "method.lambda_os=2.0", "method.lambda_os_warmup=1000"),
+                               env_steps=3000)
+    assert_same(warming, half)  # halfway through the warm-up: half the weight
+    assert_same(warmed, full)  # after it: the full weight
+    assert differ(half, full)
 
 
 def test_joint_decoder_mask_is_a_sigmoid_mix():

@@ -73,10 +73,10 @@ class Agent(nn.Module):
     # ---- learning ------------------------------------------------------------------------------
     def compute_gradients(self, batch: Batch, env_steps: int = 0) -> dict[str, torch.Tensor]:
         """Every outer group's gradient at the current parameters; nothing but inner groups moves.
-        ``env_steps`` (of the run so far) drives the behaviour's schedules (V2). Metrics are
+        ``env_steps`` (of the run so far) drives the schedules (TIA's lambda_os warm-up, V2's behaviour). Metrics are
         detached scalar tensors on the device: nothing here waits for the device."""
         self.optimizers.zero_grad()
-        post, metrics = self.world_model.compute_gradients(batch, self.optimizers)
+        post, metrics = self.world_model.compute_gradients(batch, self.optimizers, env_steps)
         start = self.behavior.start_states(post)  # (N, *)
         if self.config.agent.imagine_starts:
             keep = torch.randperm(start.deter.shape[0], device=start.deter.device)[:self.config.agent.imagine_starts]

@@ -83,7 +83,7 @@ class DreamerV2WorldModel(V2WorldModel):
     def optim_groups(self) -> list[OptimGroup]:
         return [OptimGroup("model", [self], self.agent_config.model_lr)]
 
-    def compute_gradients(self, batch: Batch, optimizers: Optimizers) -> tuple[DiscreteState, dict]:
+    def compute_gradients(self, batch: Batch, optimizers: Optimizers, env_steps: int) -> tuple[DiscreteState, dict]:
         post, prior, feat = self.task.observe(batch.obs, batch.action)
         kl_loss, metrics = balanced_kl_terms(self.task.rssm, post, prior, self.method)
         image_ll = image_log_likelihood(batch.obs, self.decoder(feat))

@@ -110,7 +110,14 @@ class TIAWorldModel(TaskDistractorPanels, WorldModel):
                                   self.method.adversary_iters, optimizers)
         return {"adversary_reward_loss": nll, "adversary_grad_norm": grad_norm}
 
-    def losses(self, batch: Batch, optimizers: Optimizers) -> dict[str, Any]:
+    def lambda_os(self, env_steps: int) -> float:
+        """lambda_os, risen linearly from 0 over ``method.lambda_os_warmup`` env steps where that is set
+        (the paper's section 4.5: a distractor reconstruction weighed in slowly, so that the distractor
+        model does not take the whole image before the reward can dissociate it)."""
+        warmup = self.method.lambda_os_warmup
+        return self.method.lambda_os * (min(env_steps / warmup, 1.0) if warmup else 1.0)
+
+    def losses(self, batch: Batch, optimizers: Optimizers, env_steps: int) -> dict[str, Any]:
         """Fit the adversary, then J_T, J_S and the joint log-likelihood at the current parameters."""
         cfg, method = self.agent_config, self.method
         post, prior, feat = self.task.observe(batch.obs, batch.action)
@@ -127,16 +134,18 @@ class TIAWorldModel(TaskDistractorPanels, WorldModel):
         kl_loss_s, distractor_metrics = self.distractor.kl_terms(post_s, prior_s, cfg.free_nats, "distractor_")
 
         task_loss = cfg.kl_scale * kl_loss - joint_ll - method.reward_scale * reward_ll  # J_T
-        distractor_loss = (method.distractor_kl_scale * kl_loss_s - joint_ll - method.lambda_os * only_ll
+        lambda_os = self.lambda_os(env_steps)
+        distractor_loss = (method.distractor_kl_scale * kl_loss_s - joint_ll - lambda_os * only_ll
                            + method.lambda_radv * adversary_ll)  # J_S
         metrics.update(**task_metrics, **distractor_metrics, **reward_metrics, model_loss=task_loss.detach(),
                        distractor_model_loss=distractor_loss.detach(), image_loss=-joint_ll.detach(),
-                       distractor_only_loss=-only_ll.detach(), adversary_reward_ll=adversary_ll.detach())
+                       distractor_only_loss=-only_ll.detach(), adversary_reward_ll=adversary_ll.detach(),
+                       lambda_os=torch.tensor(lambda_os))
         return {"task_loss": task_loss, "distractor_loss": distractor_loss, "joint_ll": joint_ll, "post": post,
                 "metrics": metrics}
 
-    def compute_gradients(self, batch: Batch, optimizers: Optimizers) -> tuple[State, dict]:
-        terms = self.losses(batch, optimizers)
+    def compute_gradients(self, batch: Batch, optimizers: Optimizers, env_steps: int) -> tuple[State, dict]:
+        terms = self.losses(batch, optimizers, env_steps)
         # One backward pass serves all three groups. J_T and J_S each hold -joint_ll once, and only
         # the joint term reaches both models, so (J_T + J_S + joint_ll) gives the task model dJ_T,
         # the distractor model dJ_S and the joint decoder -d joint_ll; the decoder's optimiser

@@ -102,7 +102,7 @@ class TIAV2WorldModel(TaskDistractorPanels, V2WorldModel):
         return {"task_loss": task_loss, "distractor_loss": distractor_loss, "joint_ll": joint_ll, "post": post,
                 "metrics": metrics}
 
-    def compute_gradients(self, batch: Batch, optimizers: Optimizers) -> tuple[DiscreteState, dict]:
+    def compute_gradients(self, batch: Batch, optimizers: Optimizers, env_steps: int) -> tuple[DiscreteState, dict]:
         terms = self.losses(batch, optimizers)
         # One backward pass: J_T and J_S each hold -joint_ll once and only the joint term reaches both
         # models, so (J_T + J_S + joint_ll) leaves the task model dJ_T, the distractor model dJ_S and the

@@ -80,7 +80,8 @@ class LatentModel(nn.Module):
 class WorldModel(nn.Module):
     """Base class. ``task`` and ``reward`` drive acting and imagination; subclasses add their losses.
 
-    Contract of :meth:`compute_gradients`: given a batch, leave in ``.grad`` of every parameter of
+    Contract of :meth:`compute_gradients`: given a batch (and the run's env steps so far, which drive
+    the loss weights' schedules), leave in ``.grad`` of every parameter of
     the *outer* optimiser groups the gradient of that group's loss, at the current parameter values
     (no outer parameter moves), step the *inner* groups itself, and return the detached task
     posterior for imagination plus scalar metrics.
@@ -106,7 +107,7 @@ class WorldModel(nn.Module):
     def optim_groups(self) -> list[OptimGroup]:
         raise NotImplementedError
 
-    def compute_gradients(self, batch: Batch, optimizers: Optimizers) -> tuple[State, dict]:
+    def compute_gradients(self, batch: Batch, optimizers: Optimizers, env_steps: int) -> tuple[State, dict]:
         raise NotImplementedError
 
     def reconstruct(self, batch: Batch) -> dict[str, torch.Tensor]:
@@ -154,7 +155,7 @@ class SingleModelWorldModel(WorldModel):
     def optim_groups(self) -> list[OptimGroup]:
         return [OptimGroup("model", [self], self.agent_config.model_lr)]
 
-    def compute_gradients(self, batch: Batch, optimizers: Optimizers) -> tuple[State, dict]:
+    def compute_gradients(self, batch: Batch, optimizers: Optimizers, env_steps: int) -> tuple[State, dict]:
         cfg = self.agent_config
         post, prior, feat = self.task.observe(batch.obs, batch.action)
         kl_loss, metrics = self.task.kl_terms(post, prior, cfg.free_nats)
