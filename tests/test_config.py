@@ -24,6 +24,14 @@ def test_identity_ignores_where_and_how_a_run_executes():
     assert identity(a) != identity(load(["seed=1"]))
 
 
+def test_a_key_at_its_neutral_default_leaves_the_identity_of_older_runs_unchanged():
+    tia = ["method=tia", "model=manyworld_tia"]
+    older = to_dict(load(tia))
+    del older["method"]["lambda_os_warmup"]  # a config.yaml written before the key existed
+    assert identity(load(tia)) == identity(older)
+    assert identity(load([*tia, "method.lambda_os_warmup=1000"])) != identity(older)
+
+
 @pytest.mark.parametrize("overrides, message", [
     (["method=foo"], "unknown method preset 'foo'; valid choices: dreamer, dreamerv2, inverse, tia, tia_v2"),
     (["budget=huge"], "unknown budget preset 'huge'; valid choices: cpu, mini, paper, smoke"),

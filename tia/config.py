@@ -322,6 +322,10 @@ class Config:
 
 #: Keys that say where and how a run executes, not what it computes.
 EXECUTION_KEYS = ("run_dir", "device", "threads", "logger", "cuda")
+#: Keys added after runs had been made, at the default that computes what those runs computed, bit
+#: for bit: at that default a key stays out of a run's identity, so that the runs keep their keys
+#: (and resume) and their committed results stay current.
+NEUTRAL_DEFAULTS = {("method", "lambda_os_warmup"): 0}
 TAGGED_UNIONS = {"method": {name: entry.config for name, entry in METHODS.items()},
                  "env": {name: entry.config for name, entry in ENVS.items()}}
 
@@ -500,7 +504,11 @@ def identity(config: Config | dict[str, Any]) -> dict[str, Any]:
     """The part of a config that determines a run's results (no paths, no execution settings). A
     plain mapping is taken as it is, unvalidated (a config.yaml written by an older learner)."""
     values = to_dict(config) if isinstance(config, Config) else config
-    return {key: value for key, value in values.items() if key not in EXECUTION_KEYS}
+    out = {key: value for key, value in values.items() if key not in EXECUTION_KEYS}
+    for (section, key), default in NEUTRAL_DEFAULTS.items():
+        if isinstance(out.get(section), dict) and out[section].get(key, default) == default:
+            out[section] = {k: v for k, v in out[section].items() if k != key}
+    return out
 
 
 def first_difference(a: Any, b: Any, prefix: str = "") -> tuple[str, Any, Any] | None:
