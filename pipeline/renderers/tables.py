@@ -18,7 +18,7 @@ from pipeline.aggregate import final_returns
 from pipeline.renderers import Context, register
 from pipeline.renderers.claims import FAILS, HOLDS, NO_DATA, Finding, claim, compare
 from pipeline.renderers.common import first_evaluation, first_evaluation_returns, origin, panel_key, policy_label
-from pipeline.stats import welch_t_test
+from pipeline.stats import iqm_confidence_interval, welch_t_test
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -53,6 +53,20 @@ def write_table(ctx: Context, paper_id: str, header: list[str], rows: list[list[
     atomic_write_json(out / f"{paper_id}.json", {"caption": caption, "header": header, "rows": rows,
                                                   "cells": provenance})
     return [out / f"{paper_id}.md", out / f"{paper_id}.tex", out / f"{paper_id}.json"]
+
+
+def _iqm_cell(values: list[float]) -> str:
+    if not values:
+        return "-"
+    point, low, high = iqm_confidence_interval({"": values}, seed=0)
+    return f"{point:.1f} [{low:.1f}, {high:.1f}]"
+
+
+def _welch_cell(tia: list[float], dreamer: list[float]) -> str:
+    if len(tia) < 2 or len(dreamer) < 2:
+        return "-" if not tia or not dreamer else f"- ({len(tia)}/{len(dreamer)} seeds)"
+    t, p, _ = welch_t_test(tia, dreamer)
+    return f"t = {t:.2f}, p = {p:.3f}"
 
 
 def _has_evals(ctx: Context) -> bool:
@@ -118,13 +132,19 @@ def transfer_table(ctx: Context, paper_id: str, column_keys: tuple[str, ...], gr
                                        for c in columns]
     rows, provenance = [], {}
     total = len(experiment.seeds)
+    # Each TIA column against the Dreamer column trained in the same condition.
+    paired = {c: ("dreamer", *c[1:]) for c in columns if c[0] == "tia" and ("dreamer", *c[1:]) in columns}
+
+    def returns(column: tuple, group: Any, eval_name: str) -> pd.DataFrame:
+        runs = column_runs.get((column, group), [])
+        return evals[(evals["eval"] == eval_name) & evals["run"].isin([r.key for r in runs])]
+
     for group in groups:
         for evaluation in experiment.evaluations:
             label = EVAL_NAMES.get(evaluation.name, evaluation.name)
             row = [f"{group}: {label}" if group else label]
             for column in columns:
-                runs = column_runs.get((column, group), [])
-                values = evals[(evals["eval"] == evaluation.name) & evals["run"].isin([r.key for r in runs])]
+                values = returns(column, group, evaluation.name)
                 if values.empty:
                     cell = f"missing (0/{total} seeds)"
                 else:
@@ -142,6 +162,19 @@ def transfer_table(ctx: Context, paper_id: str, column_keys: tuple[str, ...], gr
                     "evaluations": [eval_keys.get((r, evaluation.name)) for r in values["run"]],
                     "paper": reference}
             rows.append(row)
+        # Below the means: the interquartile mean with its bootstrap interval, and TIA against the
+        # Dreamer column trained in the same condition (Welch's two-sided test).
+        prefix = f"{group}: " if group else ""
+        for evaluation in experiment.evaluations:
+            label = EVAL_NAMES.get(evaluation.name, evaluation.name).lower()
+            rows.append([f"{prefix}IQM [95 % bootstrap CI], {label}"]
+                        + [_iqm_cell(returns(c, group, evaluation.name)["value"].tolist()) for c in columns])
+        for evaluation in experiment.evaluations if paired else ():
+            label = EVAL_NAMES.get(evaluation.name, evaluation.name).lower()
+            rows.append([f"{prefix}Welch's t-test, TIA vs Dreamer, {label}"]
+                        + [_welch_cell(returns(c, group, evaluation.name)["value"].tolist(),
+                                       returns(paired[c], group, evaluation.name)["value"].tolist())
+                           if c in paired else "-" for c in columns])
         for policy in experiment.references:
             for evaluation in experiment.evaluations:
                 row = [f"{policy_label(policy)}, {EVAL_NAMES.get(evaluation.name, evaluation.name).lower()}"
@@ -164,7 +197,10 @@ def transfer_table(ctx: Context, paper_id: str, column_keys: tuple[str, ...], gr
             settings.append(f"{label}: {', '.join(f'{k}={v}' for k, v in extra.items())}")
     caption = (f"{title} Ours: mean ± sample std over seeds of each run's mean return over "
                f"{', '.join(f'{e.episodes} {e.name}' for e in experiment.evaluations)} episodes "
-               f"(references: mean ± sample std over episodes); [paper] = the paper's value. {_budget_caption(ctx)}"
+               f"(references: mean ± sample std over episodes); [paper] = the paper's value; IQM: interquartile "
+               f"mean over seeds with its 95 % bootstrap percentile interval (2,000 resamples of the seeds)"
+               + ("; Welch's t-test: two-sided, TIA against Dreamer trained in the same condition" if paired else "")
+               + f". {_budget_caption(ctx)}"
                + (f"; per column: {'; '.join(settings)}" if settings else "") + ".")
     return write_table(ctx, paper_id, header, rows, caption, provenance)
 

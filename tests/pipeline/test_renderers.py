@@ -4,10 +4,11 @@ import pandas as pd
 import pytest
 
 from pipeline.aggregate import COLUMNS
-from pipeline.experiments import Evaluation, Experiment
+from pipeline.experiments import Evaluation, Experiment, Run
 from pipeline.renderers import RENDERERS, Context
 from pipeline.renderers.curves import last_fifth_move
-from pipeline.stats import welch_t_test
+from pipeline.stats import iqm_confidence_interval, welch_t_test
+from tia.config import load
 
 
 def final_returns(cells: dict[tuple[str, str], list[float]]) -> pd.DataFrame:
@@ -31,6 +32,31 @@ def test_t_test_compares_tia_with_dreamer_trained_on_the_same_background(store):
     assert video[-2:] == ["3/3", "t=2.21, p=0.061"]  # the paper's value, for video backgrounds
     assert noise == ["cheetah_run", "noise", "-", "-", "-", "1/1", "-"]  # too few seeds for a statistic
     assert table["cells"]["cheetah_run, video"] == {"tia": tia, "dreamer": dreamer_video}
+
+
+def test_table4_gives_each_cells_iqm_and_each_tia_column_welchs_test_against_its_dreamer_column(store):
+    cells = {("dreamer", 1): [150.0, 170.0, 160.0], ("tia", 1): [200.0, 210.0, 190.0],
+             ("dreamer", 2): [100.0, 120.0, 140.0], ("tia", 2): [180.0], ("dreamer", 0): [230.0, 240.0, 235.0]}
+    runs, rows = [], []
+    for (method, distractors), values in cells.items():
+        config = load([f"method={method}", f"model=manyworld_{method}", f"env.distractors={distractors}"])
+        for seed, value in enumerate(values):
+            key = f"{method}{distractors}-{seed}"
+            runs.append(Run(f"method={method},env.distractors={distractors}", seed, config, key,
+                            {"method": method, "distractors": distractors}))
+            rows.append({"method": method, "distractors": distractors, "run": key, "seed": seed, "source": "eval",
+                         "eval": "in_domain", "metric": "return", "value": value})
+    experiment = Experiment("c", "", ["table4"], "paper", [0, 1, 2], runs, [Evaluation("in_domain", 10, {})], [], 0,
+                            {})
+    RENDERERS["table4"].render(Context(experiment, pd.DataFrame(rows).reindex(columns=COLUMNS), store, {}))
+    table = json.loads((store.figure_dir("c") / "table4.json").read_text())
+    assert table["header"] == ["Training condition", "Dreamer, 1", "TIA, 1", "Dreamer, 2", "TIA, 2", "Dreamer, 0"]
+    by_label = {row[0]: row[1:] for row in table["rows"]}
+    point, low, high = iqm_confidence_interval({"": cells[("tia", 1)]}, seed=0)
+    assert by_label["IQM [95 % bootstrap CI], in-domain"][1] == f"{point:.1f} [{low:.1f}, {high:.1f}]"
+    t, p, _ = welch_t_test(cells[("tia", 1)], cells[("dreamer", 1)])
+    assert by_label["Welch's t-test, TIA vs Dreamer, in-domain"] == [
+        "-", f"t = {t:.2f}, p = {p:.3f}", "-", "- (1/3 seeds)", "-"]  # TIA, 2 has one seed: no statistic
 
 
 def curves(cells: dict[tuple[str, str, int], list[float]]) -> pd.DataFrame:
