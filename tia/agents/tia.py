@@ -8,6 +8,7 @@ from typing import Any, Callable
 import torch
 from torch import nn
 
+from tia.agents.behavior import linear_schedule
 from tia.agents.optim import OptimGroup, Optimizers
 from tia.agents.world_model import Batch, LatentModel, WorldModel, frozen, head_log_likelihood, reward_head
 from tia.config import AgentConfig, Config, TIAMethod
@@ -115,7 +116,7 @@ class TIAWorldModel(TaskDistractorPanels, WorldModel):
         (the paper's section 4.5: a distractor reconstruction weighed in slowly, so that the distractor
         model does not take the whole image before the reward can dissociate it)."""
         warmup = self.method.lambda_os_warmup
-        return self.method.lambda_os * (min(env_steps / warmup, 1.0) if warmup else 1.0)
+        return linear_schedule(0.0, self.method.lambda_os, warmup, env_steps) if warmup else self.method.lambda_os
 
     def losses(self, batch: Batch, optimizers: Optimizers, env_steps: int) -> dict[str, Any]:
         """Fit the adversary, then J_T, J_S and the joint log-likelihood at the current parameters."""
