@@ -163,6 +163,11 @@ def render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str],
     """Aggregate and render every output of an experiment that has data, unless nothing they are
     made from changed since the last time (:mod:`pipeline.stamps`). Returns the files written, the
     outputs that lack data, and whether it was up to date."""
+    with store.render_lock(experiment.output_name).held(f"the tables and figures of {experiment.output_name}"):
+        return _render(experiment, store)
+
+
+def _render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str], bool]:
     stamp = stamps.up_to_date(experiment, store)
     if stamp is not None:
         return [Path(p) for p in stamp["outputs"]], list(stamp.get("missing", [])), True

@@ -6,7 +6,8 @@
       evals/<key>.json         one evaluation (a run's policy, or a scripted policy, on one env)
       status/<key>.json        the pipeline's record of a stage: state, error, Slurm job id
       logs/<key>.log           output of a local worker
-      locks/<key>.lock         flock held while a stage instance runs (names its host and pid)
+      locks/<key>.lock         flock held while a stage instance runs (names its host and pid);
+                               locks/render.<experiment>.lock while its aggregates and figures are written
       <experiment>/            aggregates: long.csv (tidy), manifest.json (which runs fed them),
                                runs/<key>/media/ (the reconstructions the figures show)
     paper_figs/<experiment>/   rendered tables (Markdown, LaTeX) and figures (PNG, PDF)
@@ -16,11 +17,14 @@ Runs and evaluations are keyed by content, so experiments that need the same run
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import os
 import socket
+import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -69,6 +73,11 @@ class Store:
 
     def lock_path(self, key: str) -> Path:
         return self.root / "locks" / f"{key}.lock"
+
+    def render_lock(self, name: str) -> "Lock":
+        """Held while an experiment's aggregates and figures are written: two pipelines (or a run and
+        ``pipeline figures``) on one results folder would otherwise delete each other's files midway."""
+        return Lock(self.lock_path(f"render.{name}"))
 
     # ---- evaluations ---------------------------------------------------------------------------
     def eval_problem(self, key: str) -> str | None:
@@ -192,6 +201,19 @@ class Lock:
             else ""
         return (f"by pid {holder.get('pid', '?')} on {holder.get('host', '?')}{when}; if that host is down, "
                 f"delete {self.path}")
+
+    @contextlib.contextmanager
+    def held(self, what: str, poll_s: float = 0.2) -> Iterator[None]:
+        """Hold the lock for the block, first waiting for whoever holds it (said once on stderr, with
+        what is waited for)."""
+        if not self.acquire():
+            print(f"[pipeline] waiting for {what}: locked {self.describe()}", file=sys.stderr, flush=True)
+            while not self.acquire():
+                time.sleep(poll_s)
+        try:
+            yield
+        finally:
+            self.release()
 
     def release(self) -> None:
         if self._fd is not None:

@@ -128,3 +128,21 @@ def test_a_file_system_without_locks_is_named(store, monkeypatch):
     monkeypatch.setattr(pipeline.store.fcntl, "flock", no_locks)
     with pytest.raises(LockError, match="does not support file locks; pass --results <folder> on a local disk"):
         Lock(store.lock_path("stage")).acquire()
+
+
+def test_rendering_waits_for_another_process_rendering_the_same_experiment(configs, store, capsys):
+    from pipeline.cli import render
+
+    configs("tiny", ONE_RUN)
+    experiment = experiments.load("tiny")
+    runner.run(experiment, store, DebugExecutor())
+    holder = store.render_lock("tiny")
+    assert holder.acquire()  # another pipeline, midway through writing tiny's aggregates
+    thread = threading.Thread(target=render, args=(experiment, store))
+    thread.start()
+    time.sleep(1.0)
+    assert thread.is_alive() and not (store.experiment_dir("tiny") / "long.csv").exists()
+    holder.release()
+    thread.join(timeout=120)
+    assert not thread.is_alive() and (store.experiment_dir("tiny") / "long.csv").is_file()
+    assert capsys.readouterr().err.count("[pipeline] waiting for the tables and figures of tiny: locked by pid") == 1
