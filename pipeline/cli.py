@@ -238,6 +238,19 @@ def cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def count(minimum: int):
+    """An argparse type: an integer of at least ``minimum``."""
+    def parse(text: str) -> int:
+        try:
+            value: int | None = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got '{text}'")
+        return value
+    return parse
+
+
 def parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--results", default="results", help="results folder (default: results)")
@@ -251,12 +264,13 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("overrides", nargs="*", help="key=value overrides")
     run.add_argument("--dry-run", action="store_true", help="print the DAG with states and reasons; touch nothing")
     run.add_argument("--executor", choices=("local", "slurm", "debug"), default="local")
-    run.add_argument("--jobs", type=int, default=0, help="local: parallel jobs (default: cores / threads)")
-    run.add_argument("--threads", type=int, default=0, help="local: torch threads per job (default 1)")
+    run.add_argument("--jobs", type=count(0), default=0, help="local: parallel jobs (default: cores / threads)")
+    run.add_argument("--threads", type=count(0), default=0, help="local: torch threads per job (default 1)")
     run.add_argument("--keep-going", action="store_true", help="continue after a failed stage")
     run.add_argument("--device", default="auto", help="cpu, cuda, cuda:N or auto (CUDA when present; default)")
     for flag in SLURM_FLAGS:
-        run.add_argument("--" + flag.name.replace("_", "-"), type=str if "str" in str(flag.type) else int,
+        number = count(flag.metadata.get("minimum", 0))
+        run.add_argument("--" + flag.name.replace("_", "-"), type=str if "str" in str(flag.type) else number,
                          default=None, help=f"slurm: per job (default {flag.default})")
     status = sub.add_parser("status", help="done / running / failed / pending per stage", parents=[common])
     status.add_argument("experiment")

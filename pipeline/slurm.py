@@ -28,9 +28,10 @@ class SlurmSettings:
     """Resources of every job: ``configs/slurm/<budget>.yaml``, then an experiment's ``slurm:``
     block, then the command line's flags (the fields marked ``flag``)."""
 
-    timeout_min: int = field(default=60, metadata={"flag": True})  # wall-clock limit of one attempt
-    cpus_per_task: int = field(default=2, metadata={"flag": True})  # also the job's torch threads
-    mem_gb: int = field(default=8, metadata={"flag": True})
+    # "minimum": the least value the flag takes (a job cannot run without time, a CPU or memory).
+    timeout_min: int = field(default=60, metadata={"flag": True, "minimum": 1})  # wall-clock limit of one attempt
+    cpus_per_task: int = field(default=2, metadata={"flag": True, "minimum": 1})  # also the job's torch threads
+    mem_gb: int = field(default=8, metadata={"flag": True, "minimum": 1})
     gpus_per_node: int = field(default=0, metadata={"flag": True})  # > 0: the job trains on CUDA
     partition: str | None = field(default=None, metadata={"flag": True})
     signal_delay_s: int = field(default=60, metadata={"flag": True})  # pre-timeout signal this early

@@ -35,3 +35,16 @@ def test_hydra_flags_are_refused_with_what_to_do(flag, capsys):
         main(["run", "mini_manyworld", flag, "method=tia,dreamer"])
     assert error.value.code == 2
     assert f"'{flag}' is a Hydra flag of single runs" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("flag, value, message", [
+    ("--jobs", "-1", "argument --jobs: must be an integer >= 0, got '-1'"),
+    ("--threads", "two", "argument --threads: must be an integer >= 0, got 'two'"),
+    ("--timeout-min", "0", "argument --timeout-min: must be an integer >= 1, got '0'"),
+    ("--gpus-per-node", "-2", "argument --gpus-per-node: must be an integer >= 0, got '-2'"),
+])
+def test_bad_counts_are_refused_with_the_valid_range(flag, value, message, capsys):
+    with pytest.raises(SystemExit) as error:
+        main(["run", "mini_manyworld", flag, value, "--dry-run"])
+    assert error.value.code == 2
+    assert message in capsys.readouterr().err
