@@ -6,7 +6,7 @@ An experiment file declares (every key below; configs/README.md maps the config 
     outputs: [table4, fig6, ...]        # paper ids of the renderers it feeds (pipeline/renderers)
     budget: mini                        # configs/budget preset for every run
     seeds: [0, 1]
-    overrides: ["model.width=0.5"]      # applied to every run
+    overrides: ["model.width=0.5"]      # applied to every run at every budget (so no budget.* key)
     grid: {method: [dreamer, tia], env.distractors: [1, 2]}   # cartesian product of cell values, and/or
     cells: [{method: dreamer, env.distractors: 0}, ...]       # explicit cells
     conditions: [{method: tia, env.background: video}, ...]   # every cell above crossed with each of these
@@ -15,7 +15,8 @@ An experiment file declares (every key below; configs/README.md maps the config 
     references: [random, servo]         # scripted policies evaluated on the same envs, for scale
     evaluation_seed: 0                  # episode k of every evaluation starts from the same state
     slurm: {timeout_min: 60, cpus_per_task: 2, mem_gb: 8, gpus_per_node: 0}
-    budgets: {smoke: {seeds: [0], episodes: 2, overrides: ["model.width=0.25"]}}  # what a budget also changes
+    budgets: {smoke: {seeds: [0], episodes: 2, overrides: ["model.width=0.25"]},  # what a budget also changes
+              mini: {overrides: ["budget.steps=22500"]}}
 
 A paper-level experiment is composed of others and holds nothing else:
 
@@ -163,6 +164,12 @@ def read_spec(name: str) -> dict[str, Any]:
     unknown = sorted(set(spec) - set(EXPERIMENT_KEYS))
     if unknown:
         raise ExperimentError(f"{path}: unknown key '{unknown[0]}'; valid keys: {', '.join(EXPERIMENT_KEYS)}")
+    for override in spec.get("overrides") or []:
+        if str(override).lstrip("+~").startswith("budget."):
+            # The shared overrides apply whatever budget is chosen: a budget key there would make
+            # `budget=smoke` train the experiment's full schedule.
+            raise ExperimentError(f"{path}: overrides: '{override}' would change every budget, budget=smoke "
+                                  f"included; put it under budgets.{spec.get('budget', 'paper')}.overrides")
     if "include" in spec:
         extra = sorted(set(spec) - set(COMPOSED_KEYS))
         if extra:
@@ -282,14 +289,21 @@ def _with_budget(spec: dict[str, Any], budget: str, cli: dict[str, Any]) -> dict
             "overrides": [*spec.get("overrides", []), *entry.get("overrides", [])]}
 
 
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)  # YAML's true/false load as bools, which are ints
+
+
 def _expand(name: str, spec: dict[str, Any], cli: list[str]) -> Experiment:
     experiment_overrides, run_overrides = split_overrides(cli)
     spec.update(experiment_overrides)
     budget = spec.get("budget", "paper")
     spec = _with_budget(spec, budget, experiment_overrides)
     seeds = spec.get("seeds", [0])
-    if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) for s in seeds):
+    if not isinstance(seeds, list) or not seeds or not all(_is_int(s) for s in seeds):
         raise ExperimentError(f"'seeds' must be a non-empty list of integers, got {seeds!r}")
+    evaluation_seed = spec.get("evaluation_seed", 0)
+    if not _is_int(evaluation_seed):
+        raise ExperimentError(f"'evaluation_seed' must be an integer, got {evaluation_seed!r}")
     slurm = dict(spec.get("slurm") or {})
     unknown = sorted(set(slurm) - set(SLURM_KEYS))
     if unknown:
@@ -318,7 +332,11 @@ def _expand(name: str, spec: dict[str, Any], cli: list[str]) -> Experiment:
         extra = sorted(set(entry) - {"name", "episodes", "env"})
         if extra or "name" not in entry:
             raise ExperimentError(f"evaluation {entry!r}: needs 'name'; valid keys: name, episodes, env")
-        evaluations.append(Evaluation(entry["name"], int(entry.get("episodes", 10)), dict(entry.get("env") or {})))
+        episodes = entry.get("episodes", 10)
+        if not _is_int(episodes) or episodes < 1:
+            raise ExperimentError(f"evaluation '{entry['name']}': 'episodes' must be a positive integer, "
+                                  f"got {episodes!r}")
+        evaluations.append(Evaluation(entry["name"], episodes, dict(entry.get("env") or {})))
     references = list(spec.get("references") or [])
     bad = [r for r in references if r not in SCRIPTED_POLICIES]
     if bad:
@@ -327,4 +345,4 @@ def _expand(name: str, spec: dict[str, Any], cli: list[str]) -> Experiment:
         raise ExperimentError("the servo reference policy needs ManyWorld's true state; it has none on DMC")
     outputs = list(spec.get("outputs") or [])
     return Experiment(name, spec.get("description", ""), outputs, budget, seeds, runs, evaluations, references,
-                      int(spec.get("evaluation_seed", 0)), slurm, [*spec.get("overrides", []), *run_overrides], cli)
+                      evaluation_seed, slurm, [*spec.get("overrides", []), *run_overrides], cli)

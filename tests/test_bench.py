@@ -2,6 +2,7 @@ import json
 
 import pytest
 
+from pipeline import experiments
 from tia.bench import PRESETS, main, preset_overrides
 from tia.config import load
 
@@ -29,6 +30,8 @@ def test_the_mini_preset_measures_the_miniature_experiments_settings():
     assert (config.budget.batch_size, config.budget.batch_length) == (16, 32)
     assert (config.model.width, config.agent.imagine_starts, config.agent.free_nats) == (0.5, 64, 0.3)
     assert config.agent.model_lr == 1.0e-3
+    # The runs' schedule too, which the experiment sets for its own budget only.
+    assert [run.config.budget for run in experiments.load("mini_manyworld").runs] == [config.budget] * 10
 
 
 def test_bench_measures_the_v2_methods_at_the_atari_size_and_skips_what_has_no_preset(capsys, tmp_path):

@@ -39,14 +39,17 @@ COLLECTED_SIZES = ("manyworld", "atari")
 
 
 def preset_overrides(name: str) -> list[str]:
-    """The config overrides of a preset: its experiment's budget and shared overrides, read from the
-    experiment file so the benchmark measures exactly what that experiment trains."""
+    """The config overrides of a preset: its experiment's budget, shared overrides and that budget's
+    own (``budgets.<budget>.overrides``), read from the experiment file so the benchmark measures
+    exactly what that experiment trains."""
     import yaml
 
     from tia.config import config_dir
 
     spec = yaml.safe_load((config_dir() / "experiment" / f"{PRESETS[name]['experiment']}.yaml").read_text())
-    return [f"budget={spec.get('budget', 'paper')}", *spec.get("overrides", [])]
+    budget = spec.get("budget", "paper")
+    own = ((spec.get("budgets") or {}).get(budget) or {}).get("overrides", [])
+    return [f"budget={budget}", *spec.get("overrides", []), *own]
 
 
 def matmul_gflops(device: str, repeats: int = 5) -> float:

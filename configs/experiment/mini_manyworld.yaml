@@ -9,11 +9,12 @@ seeds: [0, 1]
 # (docs/manyworld_cpu.md has the runs behind each choice):
 overrides:
   - model.width=0.5            # world models of ~0.25M parameters instead of ~1M
-  - budget.steps=22500         # 10,000 random prefill steps, then 12,500 collected ones
   - agent.free_nats=0.3        # 3.0 in the paper: on these simple frames both methods' KL sits below 1 nat, and a floor above it leaves the prior untrained
   - agent.model_lr=1.0e-3      # 6e-4 in the paper: both methods take off 2,500-5,000 env steps earlier
   - agent.action_init_std=1.0  # 5.0 in the paper: a saturated tanh passes little gradient early on
   - agent.imagine_starts=64    # imagine from 64 posterior states per update instead of all 512
+budgets:  # at its own budget only, so that budget=smoke stays a smoke run
+  mini: {overrides: [budget.steps=22500]}  # 10,000 random prefill steps, then 12,500 collected ones
 # TIA has the paper's lambdas (Table 2, configs/lambdas.yaml: 600 / 2.0 with 1 distractor, 150 / 2.0
 # with 2).
 cells:

@@ -6,14 +6,16 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[2]
 
+#: The tiny experiment's schedule: budget keys go under its budget's entry (experiments.py).
+TINY_BUDGET = ["budget.steps=500", "budget.log_every=250", "budget.eval_every=500"]
 #: A seconds-long experiment with Table 4's structure.
 TINY_EXPERIMENT = {
     "description": "tiny",
     "outputs": ["table4", "fig6", "fig8", "fig5"],
     "budget": "smoke",
     "seeds": [0],
-    "overrides": ["model.width=0.25", "agent.eval_samples=4", "budget.steps=500", "budget.log_every=250",
-                  "budget.eval_every=500"],
+    "overrides": ["model.width=0.25", "agent.eval_samples=4"],
+    "budgets": {"smoke": {"overrides": TINY_BUDGET}},
     "cells": [{"method": "dreamer", "env.distractors": 0}, {"method": "tia", "env.distractors": 1}],
     "evaluations": [{"name": "in_domain", "episodes": 1},
                     {"name": "transfer", "episodes": 1, "env": {"distractors": 3}}],

@@ -45,7 +45,15 @@ def test_changing_one_value_changes_only_its_dependants(configs):
     ({"cells": [{"method": "dreamer", "env": "dmc", "env.background": "video",
                  "env.video_source": "/no/such/folder"}], "references": []}, [],
      "'env.video_source': video folder /no/such/folder does not exist"),
+    ({"overrides": ["budget.steps=900"]}, [],
+     "overrides: 'budget.steps=900' would change every budget, budget=smoke included; put it under "
+     "budgets.smoke.overrides"),
     ({}, ["seeds=[]"], "'seeds' must be a non-empty list"),
+    ({}, ["seeds=[true]"], "'seeds' must be a non-empty list of integers, got [True]"),
+    ({}, ["evaluation_seed=x"], "'evaluation_seed' must be an integer, got 'x'"),
+    ({"evaluations": [{"name": "in_domain", "episodes": "ten"}]}, [],
+     "evaluation 'in_domain': 'episodes' must be a positive integer, got 'ten'"),
+    ({"evaluations": [{"name": "in_domain", "episodes": 0}]}, [], "'episodes' must be a positive integer, got 0"),
     ({}, ["agent.horizn=3"], "unknown config key 'agent.horizn'"),
     ({}, ["method=tia,dreamer"], "'method=tia,dreamer' is a sweep: put the values in the experiment file's grid"),
 ])
@@ -108,6 +116,13 @@ def test_a_budget_entry_sets_seeds_and_overrides_unless_the_command_line_does(co
     assert [(e.name, e.episodes) for e in smoke.evaluations] == [("in_domain", 3), ("transfer", 3)]
     assert "agent.horizon=5" in smoke.overrides  # named in the captions
     assert {r.seed for r in experiments.load("scaled", ["budget=smoke", "seeds=[3]"]).runs} == {3}
+
+
+def test_an_experiments_own_schedule_leaves_the_other_budgets_theirs(configs):
+    configs("scaled", {**TINY_EXPERIMENT, "budget": "mini", "budgets": {"mini": {"overrides": ["budget.steps=900"]}}})
+    assert {r.config.budget.steps for r in experiments.load("scaled").runs} == {900}
+    smoke = experiments.load("scaled", ["budget=smoke"])
+    assert {r.config.budget.steps for r in smoke.runs} == {3000}  # configs/budget/smoke.yaml's
 
 
 @pytest.mark.parametrize("budgets, message", [

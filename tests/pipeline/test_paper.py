@@ -21,8 +21,7 @@ TINY_DMC = ["env.time_limit=100", "budget.steps=300", "budget.eval_every=300", "
 def reduced(name: str) -> dict:
     """A DMC experiment of the checkout at the smoke budget, on Cheetah Run only, with tiny runs."""
     spec = yaml.safe_load((REPO / "configs" / "experiment" / f"{name}.yaml").read_text())
-    spec.update(budget="smoke", seeds=[0], overrides=[*spec.get("overrides", []), *TINY_DMC])
-    spec.pop("budgets", None)
+    spec.update(budget="smoke", seeds=[0], budgets={"smoke": {"overrides": TINY_DMC}})
     for key in ("env.task", "env.num_videos"):
         if key in spec.get("grid", {}):
             spec["grid"][key] = ["cheetah_run"] if key == "env.task" else [4, 16]  # Fig. 9a: 16

@@ -12,7 +12,7 @@ import pytest
 from pipeline import experiments, runner
 from pipeline.cli import main
 from pipeline.executors import DebugExecutor
-from tests.pipeline.conftest import TINY_EXPERIMENT
+from tests.pipeline.conftest import TINY_BUDGET, TINY_EXPERIMENT
 from tia.rundir import is_done
 
 
@@ -231,7 +231,7 @@ def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs,
     from pipeline.cli import render
     from pipeline.store import Store
 
-    spec = {**TINY_EXPERIMENT, "overrides": [*TINY_EXPERIMENT["overrides"], "budget.media_every=500"]}
+    spec = {**TINY_EXPERIMENT, "budgets": {"smoke": {"overrides": [*TINY_BUDGET, "budget.media_every=500"]}}}
     configs("tiny", spec)
     experiment = experiments.load("tiny")
     runner.run(experiment, store, DebugExecutor())

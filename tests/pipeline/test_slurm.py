@@ -12,7 +12,7 @@ import pytest
 from pipeline import experiments, runner
 from pipeline.executors import DebugExecutor
 from pipeline.slurm import SlurmExecutor, SlurmSettings
-from tests.pipeline.conftest import TINY_EXPERIMENT
+from tests.pipeline.conftest import TINY_BUDGET, TINY_EXPERIMENT
 from tia.rundir import is_done, read_metrics
 
 
@@ -75,15 +75,18 @@ def test_time_limit_forces_checkpoint_requeue_and_resume_with_the_same_result(co
     long_run = {**TINY_EXPERIMENT, "cells": TINY_EXPERIMENT["cells"][:1], "evaluations": [], "references": [],
                 # About 90 s of work: a 1-minute job is signalled 30 to 60 s after it starts (Slurm
                 # checks time limits every 30 s or so), so the first attempt cannot finish.
-                "overrides": [*TINY_EXPERIMENT["overrides"], "budget.steps=8000", "budget.train_steps=60",
-                              "budget.batch_size=8", "budget.eval_every=4000", "budget.log_every=1000",
-                              "budget.checkpoint_every=1000"]}
+                "budgets": {"smoke": {"overrides": [*TINY_BUDGET, "budget.steps=8000", "budget.train_steps=60",
+                                                    "budget.batch_size=8", "budget.eval_every=4000",
+                                                    "budget.log_every=1000", "budget.checkpoint_every=1000"]}}}
     configs("long", long_run)
     experiment = experiments.load("long")
     clean = Store.at(tmp_path / "clean", tmp_path / "clean_figs")
     runner.run(experiment, clean, DebugExecutor(threads=1))  # the thread count of the Slurm jobs: same numbers
+    # Every attempt checkpoints and makes progress; the requeue cap only has to outlast a machine
+    # several times slower than the one the work was sized on: at a third of its speed, 16 attempts
+    # of about 500 env steps; 30 with the miniature training beside it on the same 2 cores.
     executor = SlurmExecutor(SlurmSettings(timeout_min=1, cpus_per_task=1, mem_gb=2, signal_delay_s=30,
-                                           max_num_timeout=8), store.root / "slurm")
+                                           max_num_timeout=40), store.root / "slurm")
     result = runner.run(experiment, store, executor)
     assert result["failed"] == {}
     key = experiment.runs[0].key
