@@ -1,0 +1,25 @@
+description: >-
+  The ManyWorld panel of the paper's Fig. 12 (understanding failure cases) at manyworld_cpu's
+  settings: TIA with 2 distractors and Table 2's lambdas (success; the run manyworld_cpu trains for
+  seed 0), with lambda_Os ten times larger (the distractor model takes over the reconstruction,
+  failure type 1) and with lambda_Radv a hundred times smaller (the distractor model is free to take
+  the reward-relevant features). Two runs of its own, about 10 minutes on a 2-core Intel Xeon.
+outputs: [fig12]
+budget: mini
+seeds: [0]
+overrides:  # manyworld_cpu's (and its budgets entry), so that its first condition is manyworld_cpu's TIA run of seed 0
+  - model.width=0.5
+  - agent.free_nats=0.3
+  - agent.model_lr=1.0e-3
+  - agent.action_init_std=1.0
+  - agent.imagine_starts=64
+budgets:
+  mini: {overrides: [budget.steps=27500, budget.eval_episodes=10]}
+cells:
+  - {method: tia, env.distractors: 2}
+conditions:
+  - {}                         # Table 2: lambda_Radv 150, lambda_Os 2.0
+  - {method.lambda_os: 20.0}
+  - {method.lambda_radv: 1.5}
+evaluations:
+  - {name: in_domain, episodes: 10}
