@@ -1,21 +1,27 @@
-"""Learning test: on ManyWorld without distractors, Dreamer trained on the CPU miniature budget
-beats the random policy by a clear margin. It reads the Dreamer-0 runs of the mini_manyworld run
-that tests/test_mini_manyworld.py makes, so CI trains them once."""
+"""Learning test: two of the miniature's own runs (seed 0 of Dreamer without distractors and of TIA
+with 1), trained at its settings and budget, beat the random policy on the same env by a clear
+margin. They are the runs of the committed miniature (same keys), so the committed table shows what
+they reach on the machine that made it (226.3 and about 205 against the random policy's 92.4)."""
 
 import json
 
 import pytest
 
-pytestmark = pytest.mark.slow
+from tests.conftest import LEARNED_CELLS, REPO
+
+pytestmark = [pytest.mark.slow, pytest.mark.longest]
 
 
-def test_dreamer_without_distractors_beats_the_random_policy(mini):
-    evals = [json.loads(p.read_text()) for p in (mini / "results" / "evals").glob("*.json")]
-    random = [e["mean"] for e in evals if e.get("policy") == "random" and e["name"] == "in_domain"
-              and e["env"]["distractors"] == 0]
-    sources = json.loads((mini / "results" / "mini_manyworld" / "sources.json").read_text())
-    dreamer0 = {k for k, v in sources["runs"].items() if v["cell"] == "env.distractors=0,method=dreamer"}
-    ours = [e["mean"] for e in evals if e.get("run") in dreamer0 and e["name"] == "in_domain"]
-    assert len(ours) == 2 and len(random) == 1
-    for value in ours:
-        assert value > 1.5 * random[0], (ours, random)
+def test_dreamer_and_tia_beat_the_random_policy_at_the_miniatures_budget(mini_learned):
+    evals = [json.loads(p.read_text()) for p in (mini_learned / "evals").glob("*.json")]
+    random = {e["env"]["distractors"]: e["mean"] for e in evals if e.get("policy") == "random"}
+    sources = json.loads((mini_learned / "mini_learned" / "sources.json").read_text())["runs"]
+    committed = json.loads((REPO / "results" / "mini_manyworld" / "sources.json").read_text())["runs"]
+    assert set(sources) <= set(committed)  # the miniature's runs, not look-alikes
+    cells = {key: committed[key]["cell"] for key in sources}
+    assert sorted(cells.values()) == sorted(f"env.distractors={d},method={m}" for m, d in LEARNED_CELLS)
+    ours = {key: e["mean"] for e in evals if (key := e.get("run")) in sources}
+    assert len(ours) == 2 and sorted(random) == [0, 1]
+    for key, value in ours.items():
+        distractors = int(cells[key].split(",")[0].split("=")[1])
+        assert value > 1.5 * random[distractors], (cells[key], value, random)

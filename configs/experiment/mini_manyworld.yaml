@@ -14,6 +14,7 @@ overrides:
   - agent.action_init_std=1.0  # 5.0 in the paper: a saturated tanh passes little gradient early on
   - agent.imagine_starts=64    # imagine from 64 posterior states per update instead of all 512
 budgets:  # at its own budget only, so that budget=smoke stays a smoke run
+  smoke: {seeds: [0], episodes: 2}  # the structure in minutes: one seed per cell, 2 episodes per evaluation
   mini: {overrides: [budget.steps=22500]}  # 10,000 random prefill steps, then 12,500 collected ones
 # TIA has the paper's lambdas (Table 2, configs/lambdas.yaml: 600 / 2.0 with 1 distractor, 150 / 2.0
 # with 2).

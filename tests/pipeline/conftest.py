@@ -1,10 +1,6 @@
-import shutil
-from pathlib import Path
-
 import pytest
-import yaml
 
-REPO = Path(__file__).resolve().parents[2]
+from tests.conftest import copy_configs, write_experiment
 
 #: The tiny experiment's schedule: budget keys go under its budget's entry (experiments.py).
 TINY_BUDGET = ["budget.steps=500", "budget.log_every=250", "budget.eval_every=500"]
@@ -26,15 +22,9 @@ TINY_EXPERIMENT = {
 @pytest.fixture
 def configs(tmp_path, monkeypatch):
     """A copy of configs/ (with extra experiments written by the test) that the code reads."""
-    target = tmp_path / "configs"
-    shutil.copytree(REPO / "configs", target)
+    target = copy_configs(tmp_path / "configs")
     monkeypatch.setenv("TIA_CONFIG_DIR", str(target))
-
-    def add(name: str, spec: dict) -> str:
-        (target / "experiment" / f"{name}.yaml").write_text(yaml.safe_dump(spec))
-        return name
-
-    return add
+    return lambda name, spec: write_experiment(target, name, spec)
 
 
 @pytest.fixture

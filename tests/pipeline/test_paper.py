@@ -9,7 +9,7 @@ import yaml
 
 from pipeline import experiments
 from pipeline.cli import main
-from tests.pipeline.conftest import REPO
+from tests.conftest import REPO
 
 pytestmark = pytest.mark.slow
 

@@ -7,7 +7,7 @@ from pipeline.cli import main
 from pipeline.renderers import PAPER_ORDER, RENDERERS
 from pipeline.renderers.claims import CLAIMS
 from pipeline.report import heading
-from tests.pipeline.conftest import REPO
+from tests.conftest import REPO
 
 
 def test_every_output_and_claim_is_in_the_report_with_the_command_that_produces_it(store, capsys):
