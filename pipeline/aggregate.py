@@ -21,6 +21,7 @@ from typing import Any
 
 import pandas as pd
 
+from tia.config import is_number
 from tia.returns import mean_std
 from tia.rundir import (DONE, MEDIA, PROVENANCE, RunDirError, atomic_write_bytes, atomic_write_json, atomic_write_text,
                         is_done, latest_media, read_json, read_metrics)
@@ -60,7 +61,7 @@ def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[st
                                     **{k: done.get(k) for k in ("wall_time_s", "updates", "env_steps")}}
         for line in read_metrics(run_dir):
             for metric, value in line.items():
-                if metric in ("env_step", "updates") or not isinstance(value, (int, float)) or isinstance(value, bool):
+                if metric in ("env_step", "updates") or not is_number(value):
                     continue
                 rows.append({**labels, "source": "train", "eval": None, "step": line["env_step"],
                              "metric": metric, "value": float(value)})

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tia.config import is_number
 from tia.rundir import atomic_write_json
 
 
@@ -92,7 +93,7 @@ class Store:
         if not isinstance(value, dict):
             return f"{path} holds no evaluation object"
         numbers = [value.get("mean"), *(value.get("returns") or [None])]
-        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in numbers):
+        if not all(is_number(v) for v in numbers):
             return f"{path} lacks its returns or their mean"
         return None
 

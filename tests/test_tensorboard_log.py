@@ -1,8 +1,8 @@
 import pytest
 
 from tests.conftest import tiny_config
+from tia.config import is_number
 from tia.rundir import read_metrics
-from tia.tensorboard_log import is_scalar
 from tia.train import train
 
 event_accumulator = pytest.importorskip("tensorboard.backend.event_processing.event_accumulator")
@@ -25,7 +25,7 @@ def test_tensorboard_holds_every_metric_once_and_the_reconstruction_panels_after
     expected = {}
     for line in lines:
         for key, value in line.items():
-            if key != "env_step" and is_scalar(value):
+            if key != "env_step" and is_number(value):
                 expected.setdefault(key, []).append((line["env_step"], float(value)))
     assert set(events.Tags()["scalars"]) == set(expected)
     for key, points in expected.items():

@@ -281,6 +281,16 @@ class CudaConfig:
     replay_on_device: bool = True  # replay kept in GPU memory, batches gathered there (the same draws)
 
 
+def is_int(value: Any) -> bool:
+    """An integer and not a bool (YAML's and JSON's true/false load as bools, which Python counts as ints)."""
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def is_number(value: Any) -> bool:
+    """An int or a float, not a bool."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def next_threshold(threshold: int, step: int, every: int) -> int:
     """The first threshold of the schedule threshold + k * every that lies beyond ``step``."""
     return threshold + every * (1 + (step - threshold) // every)
@@ -348,11 +358,11 @@ def _check_value(value: Any, annotation: Any, key: str) -> Any:
             raise ConfigError(f"'{key}' must be true or false, got {value!r}")
         return value
     if annotation is int:
-        if isinstance(value, bool) or not isinstance(value, int):
+        if not is_int(value):
             raise ConfigError(f"'{key}' must be an integer, got {value!r}")
         return value
     if annotation is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if not is_number(value):
             raise ConfigError(f"'{key}' must be a number, got {value!r}")
         return float(value)
     if annotation is str:

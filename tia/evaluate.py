@@ -28,7 +28,7 @@ from typing import Any
 import torch
 
 from tia.agents.agent import Agent
-from tia.config import (Config, ConfigError, EnvConfig, env_from_dict, env_preset, from_dict, hydra_flags,
+from tia.config import (Config, ConfigError, EnvConfig, env_from_dict, env_preset, from_dict, hydra_flags, is_int,
                         parse_command_options, to_dict)
 from tia.envs import make_env
 from tia.envs.policies import SCRIPTED_POLICIES, Policy
@@ -61,10 +61,10 @@ def _with_env(config: Config, env_overrides: dict[str, Any]) -> Config:
 
 
 def _check_counts(episodes: int, episode_seed: int, env_seed: int | None) -> None:
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+    if not is_int(episodes) or episodes < 1:
         raise ConfigError(f"'episodes' must be a positive integer, got {episodes!r}")
     for key, value in (("episode_seed", episode_seed), ("env_seed", env_seed)):
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
+        if value is not None and (not is_int(value) or value < 0):
             raise ConfigError(f"'{key}' must be a non-negative integer, got {value!r}")
 
 

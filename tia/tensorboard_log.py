@@ -18,12 +18,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from tia.config import ConfigError
+from tia.config import ConfigError, is_number
 from tia.rundir import TENSORBOARD
-
-
-def is_scalar(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 class TensorBoardLog:
@@ -40,7 +36,7 @@ class TensorBoardLog:
 
     def metrics(self, line: dict[str, Any]) -> None:
         for key, value in line.items():
-            if key != "env_step" and is_scalar(value):
+            if key != "env_step" and is_number(value):
                 self.writer.add_scalar(key, value, line["env_step"])
         self.writer.flush()
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
+from tia.config import is_number
 from tia.returns import mean_std
 
 from pipeline.aggregate import final_returns
@@ -76,7 +77,7 @@ def matches(column: pd.Series, value: Any) -> pd.Series:
     """Rows whose label equals ``value`` (numbers compare as numbers: the long table reads 2 as 2.0)."""
     import pandas as pd
 
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
+    if is_number(value):
         return pd.to_numeric(column, errors="coerce") == value
     return column.astype(str) == str(value)
 
