@@ -24,7 +24,7 @@ from tia.rundir import RunDirError, atomic_write_bytes, os_error_message
 from pipeline import report, runner, stamps
 from pipeline.executors import DebugExecutor, Executor, LocalExecutor
 from pipeline.experiments import Experiment, ExperimentError, available, load, output_name, read_spec
-from pipeline.slurm import SLURM_FLAGS, SLURM_KEYS, SlurmExecutor, SlurmSettings
+from pipeline.slurm import SLURM_FLAGS, SlurmExecutor, SlurmSettings, settings_error
 from pipeline.store import Store
 
 # The presentation layer (pandas, matplotlib, scipy: about a second to import) is loaded only by
@@ -94,9 +94,9 @@ def _slurm_settings(experiment: Experiment, args: argparse.Namespace) -> SlurmSe
     preset = config_dir() / "slurm" / f"{experiment.budget}.yaml"
     if preset.exists():
         values.update(yaml.safe_load(preset.read_text()) or {})
-        unknown = sorted(set(values) - set(SLURM_KEYS))
-        if unknown:
-            raise ExperimentError(f"{preset}: unknown key '{unknown[0]}'; valid keys: {', '.join(SLURM_KEYS)}")
+        problem = settings_error(values)
+        if problem:
+            raise ExperimentError(f"{preset}: {problem}")
     values.update(experiment.slurm)
     for flag in SLURM_FLAGS:
         if getattr(args, flag.name, None) is not None:

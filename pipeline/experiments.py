@@ -46,10 +46,10 @@ from typing import Any
 import yaml
 
 from tia import LEARNER_VERSION, lambdas
-from tia.config import Config, ConfigError, compose, config_dir, from_dict, identity, is_sweep
+from tia.config import Config, ConfigError, compose, config_dir, from_dict, identity, is_int, is_sweep
 from tia.envs.policies import SCRIPTED_POLICIES
 
-from pipeline.slurm import SLURM_KEYS
+from pipeline.slurm import settings_error
 
 GROUPS = ("method", "env", "model")
 EXPERIMENT_KEYS = ("description", "outputs", "budget", "seeds", "overrides", "grid", "cells", "conditions", "exclude",
@@ -289,25 +289,21 @@ def _with_budget(spec: dict[str, Any], budget: str, cli: dict[str, Any]) -> dict
             "overrides": [*spec.get("overrides", []), *entry.get("overrides", [])]}
 
 
-def _is_int(value: Any) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)  # YAML's true/false load as bools, which are ints
-
-
 def _expand(name: str, spec: dict[str, Any], cli: list[str]) -> Experiment:
     experiment_overrides, run_overrides = split_overrides(cli)
     spec.update(experiment_overrides)
     budget = spec.get("budget", "paper")
     spec = _with_budget(spec, budget, experiment_overrides)
     seeds = spec.get("seeds", [0])
-    if not isinstance(seeds, list) or not seeds or not all(_is_int(s) for s in seeds):
+    if not isinstance(seeds, list) or not seeds or not all(is_int(s) for s in seeds):
         raise ExperimentError(f"'seeds' must be a non-empty list of integers, got {seeds!r}")
     evaluation_seed = spec.get("evaluation_seed", 0)
-    if not _is_int(evaluation_seed):
+    if not is_int(evaluation_seed):
         raise ExperimentError(f"'evaluation_seed' must be an integer, got {evaluation_seed!r}")
     slurm = dict(spec.get("slurm") or {})
-    unknown = sorted(set(slurm) - set(SLURM_KEYS))
-    if unknown:
-        raise ExperimentError(f"unknown slurm key '{unknown[0]}'; valid keys: {', '.join(SLURM_KEYS)}")
+    problem = settings_error(slurm)
+    if problem:
+        raise ExperimentError(problem)
     runs: list[Run] = []
     for cell in _cells(spec, name):
         groups = [f"{k}={v}" for k, v in cell.items() if k in GROUPS]
@@ -333,7 +329,7 @@ def _expand(name: str, spec: dict[str, Any], cli: list[str]) -> Experiment:
         if extra or "name" not in entry:
             raise ExperimentError(f"evaluation {entry!r}: needs 'name'; valid keys: name, episodes, env")
         episodes = entry.get("episodes", 10)
-        if not _is_int(episodes) or episodes < 1:
+        if not is_int(episodes) or episodes < 1:
             raise ExperimentError(f"evaluation '{entry['name']}': 'episodes' must be a positive integer, "
                                   f"got {episodes!r}")
         evaluations.append(Evaluation(entry["name"], episodes, dict(entry.get("env") or {})))

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tia.config import is_int
 from tia.rundir import DONE
 
 from pipeline.executors import Executor, Outcome
@@ -43,6 +44,24 @@ class SlurmSettings:
 SLURM_KEYS = tuple(f.name for f in dataclasses.fields(SlurmSettings) if f.name != "extra")
 #: The keys the command line sets, as ``--timeout-min`` and so on.
 SLURM_FLAGS = tuple(f for f in dataclasses.fields(SlurmSettings) if f.metadata.get("flag"))
+
+
+def settings_error(values: dict[str, Any]) -> str | None:
+    """What is wrong with Slurm settings read from a file (an experiment's ``slurm:`` block or a
+    ``configs/slurm`` preset): an unknown key, or a value of the wrong type or below its field's
+    minimum. None when nothing is; submitit would otherwise take them and Slurm refuse the job."""
+    fields = {f.name: f for f in dataclasses.fields(SlurmSettings)}
+    for key, value in values.items():
+        if key not in SLURM_KEYS:
+            return f"unknown slurm key '{key}'; valid keys: {', '.join(SLURM_KEYS)}"
+        if "str" in str(fields[key].type):
+            if value is not None and not isinstance(value, str):
+                return f"slurm key '{key}' must be a string, got {value!r}"
+            continue
+        minimum = fields[key].metadata.get("minimum", 0)
+        if not is_int(value) or value < minimum:
+            return f"slurm key '{key}' must be an integer >= {minimum}, got {value!r}"
+    return None
 
 
 class SlurmStage:

@@ -1,5 +1,7 @@
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -48,3 +50,14 @@ def test_bad_counts_are_refused_with_the_valid_range(flag, value, message, capsy
         main(["run", "mini_manyworld", flag, value, "--dry-run"])
     assert error.value.code == 2
     assert message in capsys.readouterr().err
+
+
+def test_a_bad_slurm_preset_is_named_before_any_work(configs, tmp_path, capsys):
+    configs("tiny", TINY_EXPERIMENT)
+    preset = Path(os.environ["TIA_CONFIG_DIR"]) / "slurm" / "smoke.yaml"
+    preset.write_text("timeout_min: 30\ncpus_per_task: -1\n")
+    results = tmp_path / "results"
+    assert main(["run", "tiny", "--executor", "slurm", "--results", str(results),
+                 "--figures", str(tmp_path / "figs")]) == 2
+    assert f"error: {preset}: slurm key 'cpus_per_task' must be an integer >= 1, got -1" in capsys.readouterr().err
+    assert not (results / "runs").exists() and not (results / "slurm").exists()

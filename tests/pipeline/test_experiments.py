@@ -54,6 +54,12 @@ def test_changing_one_value_changes_only_its_dependants(configs):
     ({"evaluations": [{"name": "in_domain", "episodes": "ten"}]}, [],
      "evaluation 'in_domain': 'episodes' must be a positive integer, got 'ten'"),
     ({"evaluations": [{"name": "in_domain", "episodes": 0}]}, [], "'episodes' must be a positive integer, got 0"),
+    ({"slurm": {"timeout": 5}}, [], "unknown slurm key 'timeout'; valid keys: timeout_min, cpus_per_task"),
+    ({"slurm": {"timeout_min": 0}}, [], "slurm key 'timeout_min' must be an integer >= 1, got 0"),
+    ({"slurm": {"mem_gb": "8G"}}, [], "slurm key 'mem_gb' must be an integer >= 1, got '8G'"),
+    ({"slurm": {"gpus_per_node": True}}, [], "slurm key 'gpus_per_node' must be an integer >= 0, got True"),
+    ({"slurm": {"partition": 3}}, [], "slurm key 'partition' must be a string, got 3"),
+    ({"slurm": {"partition": "gpu", "max_num_timeout": 0}}, [], None),
     ({}, ["agent.horizn=3"], "unknown config key 'agent.horizn'"),
     ({}, ["method=tia,dreamer"], "'method=tia,dreamer' is a sweep: put the values in the experiment file's grid"),
 ])
