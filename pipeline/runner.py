@@ -107,6 +107,7 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
                     break
                 if dag.is_complete(node, store):  # finished meanwhile by another pipeline process
                     done.add(node.key)
+                    progress.finished_elsewhere(node)
                     waiting_elsewhere.discard(node.key)
                     continue
                 lock = Lock(store.lock_path(node.key))
@@ -118,6 +119,7 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
                 if dag.is_complete(node, store):  # finished by another process just before we locked it
                     lock.release()
                     done.add(node.key)
+                    progress.finished_elsewhere(node)
                     continue
                 locks[node.key] = lock
                 running[node.key] = node

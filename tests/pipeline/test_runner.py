@@ -121,6 +121,42 @@ def test_progress_in_a_log_names_every_stage_when_it_starts_and_ends(configs, st
     assert lines[-1].startswith(f"[pipeline] {len(titles)}/{len(titles)} stages done")
 
 
+def test_progress_counts_the_stages_another_pipeline_finished(configs, store):
+    import io
+    import threading
+
+    from pipeline.jobs import TRAIN, Job
+    from pipeline.progress import Progress
+    from pipeline.store import Lock
+    from pipeline.worker import execute
+
+    configs("tiny", {**TINY_EXPERIMENT, "cells": TINY_EXPERIMENT["cells"][:1], "references": []})
+    experiment = experiments.load("tiny")
+    train = next(n for n in runner.dag.build(experiment) if n.kind == TRAIN)
+    other = Lock(store.lock_path(train.key))
+    assert other.acquire()  # another pipeline process, training the run
+    stream, result = io.StringIO(), {}
+    original = Progress.__init__
+    Progress.__init__ = lambda self, *a, **k: original(self, *a, **{**k, "stream": stream, "interactive": False})
+    try:
+        thread = threading.Thread(target=lambda: result.update(runner.run(experiment, store, DebugExecutor())))
+        thread.start()
+        deadline = time.time() + 60
+        while "[pipeline] wait" not in stream.getvalue() and time.time() < deadline:
+            time.sleep(0.05)
+        execute(Job(train.key, train.payload, str(store.root.resolve()), str(store.figures.resolve()), "cpu",
+                    threads=1))
+        other.release()
+        thread.join(timeout=120)
+    finally:
+        Progress.__init__ = original
+    lines = stream.getvalue().splitlines()
+    assert not any(line.startswith("[pipeline] start") and train.title in line for line in lines)
+    assert sum(line.startswith("[pipeline] done") and f"{train.title} by another pipeline process" in line
+               for line in lines) == 1
+    assert result["failed"] == {} and lines[-1].startswith(f"[pipeline] {result['total']}/{result['total']} stages")
+
+
 def test_overrides_and_flags_mix_in_any_order(configs, store, capsys):
     configs("tiny", TINY_EXPERIMENT)
     folders = ["--results", str(store.root), "--figures", str(store.figures)]
