@@ -1,7 +1,7 @@
 """Learning test: two of the miniature's own runs (seed 0 of Dreamer without distractors and of TIA
 with 1), trained at its settings and budget, beat the random policy on the same env by a clear
-margin. They are the runs of the committed miniature (same keys), so the committed table shows what
-they reach on the machine that made it (226.3 and about 205 against the random policy's 92.4)."""
+margin. They are runs of the committed miniature (same keys), so its committed aggregates say what
+they reached on the machine that made them: 226.3 and 206.8 in-domain, the random policy 92.4."""
 
 import json
 
