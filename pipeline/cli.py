@@ -24,7 +24,7 @@ from tia.rundir import RunDirError, atomic_write_bytes, os_error_message
 from pipeline import report, runner, stamps
 from pipeline.executors import DebugExecutor, Executor, LocalExecutor
 from pipeline.experiments import Experiment, ExperimentError, available, load, output_name, read_spec
-from pipeline.slurm import SLURM_FLAGS, SlurmExecutor, SlurmSettings, settings_error
+from pipeline.slurm import SLURM_FLAGS, SlurmExecutor, SlurmSettings, minimum_of, settings_error
 from pipeline.store import Store
 
 # The presentation layer (pandas, matplotlib, scipy: about a second to import) is loaded only by
@@ -269,8 +269,8 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--keep-going", action="store_true", help="continue after a failed stage")
     run.add_argument("--device", default="auto", help="cpu, cuda, cuda:N or auto (CUDA when present; default)")
     for flag in SLURM_FLAGS:
-        number = count(flag.metadata.get("minimum", 0))
-        run.add_argument("--" + flag.name.replace("_", "-"), type=str if "str" in str(flag.type) else number,
+        minimum = minimum_of(flag)
+        run.add_argument("--" + flag.name.replace("_", "-"), type=str if minimum is None else count(minimum),
                          default=None, help=f"slurm: per job (default {flag.default})")
     status = sub.add_parser("status", help="done / running / failed / pending per stage", parents=[common])
     status.add_argument("experiment")

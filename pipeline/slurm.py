@@ -46,6 +46,11 @@ SLURM_KEYS = tuple(f.name for f in dataclasses.fields(SlurmSettings) if f.name !
 SLURM_FLAGS = tuple(f for f in dataclasses.fields(SlurmSettings) if f.metadata.get("flag"))
 
 
+def minimum_of(setting: dataclasses.Field) -> int | None:
+    """The least integer a setting takes (its field's "minimum", else 0); None for a text setting."""
+    return None if "str" in str(setting.type) else setting.metadata.get("minimum", 0)
+
+
 def settings_error(values: dict[str, Any]) -> str | None:
     """What is wrong with Slurm settings read from a file (an experiment's ``slurm:`` block or a
     ``configs/slurm`` preset): an unknown key, or a value of the wrong type or below its field's
@@ -54,12 +59,11 @@ def settings_error(values: dict[str, Any]) -> str | None:
     for key, value in values.items():
         if key not in SLURM_KEYS:
             return f"unknown slurm key '{key}'; valid keys: {', '.join(SLURM_KEYS)}"
-        if "str" in str(fields[key].type):
+        minimum = minimum_of(fields[key])
+        if minimum is None:
             if value is not None and not isinstance(value, str):
                 return f"slurm key '{key}' must be a string, got {value!r}"
-            continue
-        minimum = fields[key].metadata.get("minimum", 0)
-        if not is_int(value) or value < minimum:
+        elif not is_int(value) or value < minimum:
             return f"slurm key '{key}' must be an integer >= {minimum}, got {value!r}"
     return None
 
