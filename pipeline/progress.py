@@ -183,9 +183,8 @@ class Progress:
 
     def finished_elsewhere(self, node: Node) -> None:
         """A stage that another pipeline process on the same results folder finished."""
-        if node.key not in self.done:
-            self.done.add(node.key)
-            self._line(f"done   {node.kind:<9} {node.title} by another pipeline process | {self.summary()}")
+        self.done.add(node.key)
+        self._line(f"done   {node.kind:<9} {node.title} by another pipeline process | {self.summary()}")
 
     def adopted(self, node: Node) -> None:
         """A stage an earlier pipeline process submitted, followed from now on."""
