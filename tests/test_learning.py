@@ -20,8 +20,7 @@ def test_dreamer_and_tia_beat_the_random_policy_at_the_miniatures_budget(mini_le
     assert set(sources) <= set(committed)  # the miniature's runs, not look-alikes
     cells = {key: committed[key]["cell"] for key in sources}
     assert sorted(cells.values()) == sorted(f"env.distractors={d},method={m}" for m, d in LEARNED_CELLS)
-    ours = {key: e["mean"] for e in evals if (key := e.get("run")) in sources}
+    ours = [e for e in evals if e.get("run") in sources]
     assert len(ours) == 2 and sorted(random) == [0, 1]
-    for key, value in ours.items():
-        distractors = int(cells[key].split(",")[0].split("=")[1])
-        assert value > 1.5 * random[distractors], (cells[key], value, random)
+    for e in ours:
+        assert e["mean"] > 1.5 * random[e["env"]["distractors"]], (cells[e["run"]], e["mean"], random)
