@@ -43,9 +43,17 @@ def iqm_confidence_interval(scores: dict[str, Sequence[float]], confidence: floa
     """
     rng = np.random.default_rng(seed)
     tasks = [np.asarray(v, dtype=float) for v in scores.values() if len(v)]
-    point = iqm(np.concatenate(tasks))
-    draws = np.empty(samples)
+    runs = np.concatenate(tasks)
+    point = iqm(runs)
+    # Indices into ``runs``, drawn sample by sample and task by task (the seeded stream's order), then
+    # every sample's IQM in one trim_mean along axis 1: the numbers of a trim_mean of each sample alone,
+    # without 2,000 calls of scipy's per-call overhead (about 1 ms each, a minute per table).
+    offsets = np.cumsum([0] + [len(t) for t in tasks[:-1]])
+    index = np.empty((samples, runs.size), dtype=np.int64)  # (samples, runs)
     for i in range(samples):
-        draws[i] = iqm(np.concatenate([t[rng.integers(0, len(t), len(t))] for t in tasks]))
+        index[i] = np.concatenate([offset + rng.integers(0, len(t), len(t)) for t, offset in zip(tasks, offsets)])
+    from scipy import stats as scipy_stats
+
+    draws = scipy_stats.trim_mean(runs[index], 0.25, axis=1)  # (samples,)
     alpha = (1 - confidence) / 2
     return point, float(np.quantile(draws, alpha)), float(np.quantile(draws, 1 - alpha))

@@ -41,3 +41,14 @@ def test_stratified_bootstrap_interval_is_seeded_and_brackets_the_point():
     assert low <= point <= high and low < high
     # A task with identical runs contributes no spread.
     assert iqm_confidence_interval({"c": [2.0, 2.0, 2.0]}, samples=50)[1:] == (2.0, 2.0)
+
+
+def test_the_bootstrap_interval_is_the_percentiles_of_each_resample_s_own_iqm():
+    scores = {"a": [1.0, 7.5, 3.25, 4.0, 5.125, 9.0], "b": [10.0, 11.5, 12.75, 20.0], "c": [0.5]}
+    rng = np.random.default_rng(4)
+    resamples = [iqm(np.concatenate([np.asarray(v)[rng.integers(0, len(v), len(v))] for v in scores.values()]))
+                 for _ in range(300)]
+    for confidence in (0.95, 0.5):
+        _, low, high = iqm_confidence_interval(scores, confidence, samples=300, seed=4)
+        alpha = (1 - confidence) / 2
+        assert (low, high) == (np.quantile(resamples, alpha), np.quantile(resamples, 1 - alpha))
