@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import torch
 
 from tia.agents.agent import Agent
@@ -68,29 +69,23 @@ def _check_counts(episodes: int, episode_seed: int, env_seed: int | None) -> Non
             raise ConfigError(f"'{key}' must be a non-negative integer, got {value!r}")
 
 
-def run_policy(policy: Policy, env_config: EnvConfig, episodes: int, episode_seed: int, env_seed: int) -> Returns:
-    """``episodes`` episodes of ``policy`` on the env built from ``env_config`` with ``env_seed``."""
-    env = make_env(env_config, env_seed)
+def run_policy(policy: Policy, env: gym.Env, episodes: int, episode_seed: int) -> Returns:
+    """``episodes`` episodes of ``policy`` on ``env``."""
     share = getattr(env.unwrapped, "episode_background_share", lambda: None)
-    try:
-        returns, shares = [], []
-        for k in range(episodes):
-            returns.append(episode_return(run_episode(env, policy, derive_seed(episode_seed, EVALUATION_EPISODES, k))))
-            shares.append(share())
-        return Returns(returns, getattr(env.unwrapped, "provenance", dict)(),
-                       None if None in shares else shares)
-    finally:
-        env.close()
+    returns, shares = [], []
+    for k in range(episodes):
+        returns.append(episode_return(run_episode(env, policy, derive_seed(episode_seed, EVALUATION_EPISODES, k))))
+        shares.append(share())
+    return Returns(returns, getattr(env.unwrapped, "provenance", dict)(), None if None in shares else shares)
 
 
-def load_agent(run_dir: str | Path, config: Config, device: str = "cpu") -> Agent:
-    """The run's agent with the weights of its last checkpoint, on ``device``."""
+def load_agent(run_dir: str | Path, config: Config, env: gym.Env, device: str = "cpu") -> Agent:
+    """The run's agent for ``env``'s observation and action spaces, with the weights of its last
+    checkpoint, on ``device``."""
     loaded = load_checkpoint(run_dir, fallback=False)
     if loaded is None:
         raise FileNotFoundError(f"{Path(run_dir) / 'checkpoints'} holds no checkpoint: the run has not saved one yet")
-    env = make_env(config.env)
     agent = Agent(config, env.observation_space.shape, env.action_space.shape[0], device)
-    env.close()
     agent.load_state_dict(loaded[0]["agent"]["modules"])
     return agent
 
@@ -101,10 +96,10 @@ def evaluate(run_dir: str | Path, env: dict[str, Any] | None = None, episodes: i
     the run's seed) builds the env, ``episode_seed`` draws the episodes (see the module docstring)."""
     _check_counts(episodes, episode_seed, env_seed)
     config = _with_env(from_dict(read_config(run_dir)), env or {})
-    agent = load_agent(run_dir, config, str(select_device(device)))
-    torch.manual_seed(derive_seed(episode_seed, EVALUATION_EPISODES))  # the mode is picked among actor samples
-    return run_policy(AgentPolicy(agent, explore=False), config.env, episodes, episode_seed,
-                      config.seed if env_seed is None else env_seed)
+    with make_env(config.env, config.seed if env_seed is None else env_seed) as built:
+        agent = load_agent(run_dir, config, built, str(select_device(device)))
+        torch.manual_seed(derive_seed(episode_seed, EVALUATION_EPISODES))  # the mode is picked among actor samples
+        return run_policy(AgentPolicy(agent, explore=False), built, episodes, episode_seed)
 
 
 def evaluate_policy(policy: str, env: EnvConfig, episodes: int = 10, episode_seed: int = 0,
@@ -113,8 +108,8 @@ def evaluate_policy(policy: str, env: EnvConfig, episodes: int = 10, episode_see
     if policy not in SCRIPTED_POLICIES:
         raise ConfigError(f"unknown policy '{policy}'; valid choices: {', '.join(SCRIPTED_POLICIES)}")
     _check_counts(episodes, episode_seed, env_seed)
-    return run_policy(SCRIPTED_POLICIES[policy](), env, episodes, episode_seed,
-                      episode_seed if env_seed is None else env_seed)
+    with make_env(env, episode_seed if env_seed is None else env_seed) as built:
+        return run_policy(SCRIPTED_POLICIES[policy](), built, episodes, episode_seed)
 
 
 def eval_file(run_dir: str | Path, env: EnvConfig, episodes: int, episode_seed: int, env_seed: int) -> Path:
