@@ -47,7 +47,7 @@ def iqm_confidence_interval(scores: dict[str, Sequence[float]], confidence: floa
     point = iqm(runs)
     # Indices into ``runs``, drawn sample by sample and task by task (the seeded stream's order), then
     # every sample's IQM in one trim_mean along axis 1: the numbers of a trim_mean of each sample alone,
-    # without 2,000 calls of scipy's per-call overhead (about 1 ms each, a minute per table).
+    # without 2,000 calls of scipy's per-call overhead (about 1 ms each: 2 s and more per table cell).
     offsets = np.cumsum([0] + [len(t) for t in tasks[:-1]])
     index = np.empty((samples, runs.size), dtype=np.int64)  # (samples, runs)
     for i in range(samples):
