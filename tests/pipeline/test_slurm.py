@@ -33,18 +33,24 @@ pytestmark = [pytest.mark.slow, pytest.mark.slurm,
 
 @pytest.fixture
 def prompt_requeue():
-    """Slurm holds a requeued job for about 2 minutes (reason BeginTime); release it at once so that
-    the requeue test costs seconds, not minutes. The requeue itself is Slurm's and submitit's."""
+    """Slurm holds a requeued job for about 2 minutes (reason BeginTime); release it soon instead so
+    that the requeue test costs seconds, not minutes. The requeue itself is Slurm's and submitit's.
+    Not at once: slurmd refuses a relaunch in the same second as the kill of the attempt before
+    ("Job credential revoked", and the job fails), so a job is released at the poll after the one
+    that first saw it held."""
     import threading
 
     stop = threading.Event()
 
     def release() -> None:
+        seen_held: set[str] = set()
         while not stop.wait(2.0):
             out = subprocess.run(["squeue", "-h", "-o", "%i %r"], capture_output=True, text=True).stdout
-            for job, reason in (line.split(maxsplit=1) for line in out.splitlines() if " " in line):
-                if reason.strip() == "BeginTime":
-                    subprocess.run(["scontrol", "update", f"JobId={job}", "StartTime=now"], capture_output=True)
+            held = {job for job, reason in (line.split(maxsplit=1) for line in out.splitlines() if " " in line)
+                    if reason.strip() == "BeginTime"}
+            for job in held & seen_held:
+                subprocess.run(["scontrol", "update", f"JobId={job}", "StartTime=now"], capture_output=True)
+            seen_held = held
 
     thread = threading.Thread(target=release, daemon=True)
     thread.start()
