@@ -10,7 +10,9 @@ import dataclasses
 import os
 import shutil
 import subprocess
+import sys
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -116,14 +118,38 @@ class SlurmStage:
         self.__init__(Job.from_json(state["job"]))
 
 
-def squeue_state(job_id: str) -> str | None:
-    """The job's state in the queue (PENDING, RUNNING, ...), None once it has left the queue."""
+class QueueUnreadable(RuntimeError):
+    """squeue gave no answer (a busy or restarting controller): nothing is known about the jobs."""
+
+
+def queue_states(job_ids: list[str]) -> dict[str, str]:
+    """The state (PENDING, RUNNING, COMPLETING, ...) of each of these jobs that is still in Slurm's
+    queue, from one squeue call however many jobs are followed; a job absent from the answer has
+    left the queue. Array tasks are named as submitit names them (``<array id>_<index>``)."""
+    if not job_ids:
+        return {}
     try:
-        out = subprocess.run(["squeue", "-h", "-j", str(job_id), "-o", "%T"], capture_output=True, text=True,
-                             timeout=30).stdout.strip()
+        answer = subprocess.run(["squeue", "-h", "--array", "-j", ",".join(sorted(set(job_ids))), "-o", "%i %T"],
+                                capture_output=True, text=True, timeout=60)
+    except (OSError, subprocess.SubprocessError) as error:
+        raise QueueUnreadable(str(error)) from error
+    if answer.returncode != 0:
+        if "Invalid job id" in answer.stderr:  # squeue's answer for a single job that has left the queue
+            return {}
+        raise QueueUnreadable(answer.stderr.strip() or f"squeue exited with status {answer.returncode}")
+    return dict(line.split(maxsplit=1) for line in answer.stdout.splitlines() if " " in line)
+
+
+def job_summary(job_id: str) -> str:
+    """Slurm's account of how a job ended (state, reason, exit code) while the controller still holds
+    it (MinJobAge, 300 s by default); empty when it no longer does."""
+    try:
+        answer = subprocess.run(["scontrol", "show", "job", "-o", job_id], capture_output=True, text=True,
+                                timeout=30).stdout
     except (OSError, subprocess.SubprocessError):
-        return None
-    return out.splitlines()[0] if out else None
+        return ""
+    fields = dict(item.split("=", 1) for item in answer.split() if "=" in item)
+    return " ".join(f"{key}={fields[key]}" for key in ("JobState", "Reason", "ExitCode") if key in fields)
 
 
 class SlurmExecutor(Executor):
@@ -136,6 +162,7 @@ class SlurmExecutor(Executor):
         self.settings, self.folder = settings, folder
         self._jobs: dict[str, str] = {}  # stage key -> slurm job id
         self._store: Store | None = None
+        self._warned_at = -float("inf")  # when squeue's silence was last reported
 
     def _executor(self):
         import submitit
@@ -183,17 +210,28 @@ class SlurmExecutor(Executor):
         return True
 
     def poll(self) -> list[Outcome]:
+        try:
+            queued = queue_states(list(self._jobs.values()))
+        except QueueUnreadable as error:  # the jobs are as they were: ask again at the next poll
+            if time.monotonic() - self._warned_at > 60:
+                self._warned_at = time.monotonic()
+                print(f"warning: squeue did not answer ({error}); still following {len(self._jobs)} slurm jobs",
+                      file=sys.stderr, flush=True)
+            return []
         done = []
         for key, job_id in list(self._jobs.items()):
-            if squeue_state(job_id) is not None:
+            if job_id in queued:
                 continue
             del self._jobs[key]
             status = self._store.read_status(key) if self._store else {}
             if status.get("state") == "done" or self._complete(key):
                 done.append(Outcome(key, True))
-            else:
-                error = (status.get("error") or f"slurm job {job_id} left the queue unfinished").strip()
-                done.append(Outcome(key, False, error.splitlines()[-1]))
+            elif status.get("error"):
+                done.append(Outcome(key, False, status["error"].strip().splitlines()[-1]))
+            else:  # it ended before our code could record why: Slurm's reason and the job's logs
+                summary = job_summary(job_id)
+                done.append(Outcome(key, False, f"slurm job {job_id} left the queue unfinished"
+                                    f"{f' ({summary})' if summary else ''}; its logs: {self.folder / job_id}"))
         return done
 
     def _complete(self, key: str) -> bool:

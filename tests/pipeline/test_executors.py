@@ -1,4 +1,5 @@
 import shutil
+import subprocess
 
 from pipeline import experiments
 from pipeline.cli import make_executor, parse
@@ -28,3 +29,58 @@ def test_a_slurm_job_that_holds_a_gpu_trains_on_cuda(configs, store, monkeypatch
 def test_a_slurm_job_without_gpus_keeps_the_device_it_was_given(configs, store, monkeypatch):
     args, executor = slurm_executor(configs, store, monkeypatch)
     assert executor.prepare(job_on(args.device)).device == "auto"
+
+
+class FakeSlurm:
+    """squeue and scontrol as subprocess.run sees them: squeue answers with ``queue`` (or fails with
+    ``error``), scontrol with ``ended``; every squeue call is recorded."""
+
+    def __init__(self, queue: str = "", error: str = "", ended: str = ""):
+        self.queue, self.error, self.ended, self.squeue_calls = queue, error, ended, []
+
+    def __call__(self, command, **kwargs):
+        if command[0] == "squeue":
+            self.squeue_calls.append(command)
+            return subprocess.CompletedProcess(command, 1 if self.error else 0, self.queue, self.error)
+        return subprocess.CompletedProcess(command, 0, self.ended, "")
+
+
+def following(configs, store, monkeypatch, slurm: FakeSlurm, jobs: dict[str, str]):
+    _, executor = slurm_executor(configs, store, monkeypatch)
+    monkeypatch.setattr(subprocess, "run", slurm)
+    executor.bind(store)
+    for key, job_id in jobs.items():
+        assert executor.follow(key, {"slurm_job": job_id})
+    return executor
+
+
+def test_slurm_jobs_are_read_from_the_queue_in_one_squeue_call(configs, store, monkeypatch):
+    slurm = FakeSlurm(queue="8_1 RUNNING\n9 PENDING\n",
+                      ended="JobId=7 JobName=x JobState=FAILED Reason=NonZeroExitCode Dependency=(null) ExitCode=1:0")
+    executor = following(configs, store, monkeypatch, slurm, {"a": "7", "b": "8_1", "c": "9"})
+    [outcome] = executor.poll()
+    assert len(slurm.squeue_calls) == 1 and "7,8_1,9" in slurm.squeue_calls[0]
+    assert outcome.key == "a" and not outcome.ok
+    assert outcome.message == ("slurm job 7 left the queue unfinished (JobState=FAILED Reason=NonZeroExitCode "
+                             f"ExitCode=1:0); its logs: {store.root / 'slurm' / '7'}")
+    assert executor.active() == 2
+
+
+def test_a_slurm_job_squeue_no_longer_knows_has_left_the_queue(configs, store, monkeypatch):
+    slurm = FakeSlurm(error="slurm_load_jobs error: Invalid job id specified\n")
+    executor = following(configs, store, monkeypatch, slurm, {"a": "7"})
+    [outcome] = executor.poll()
+    assert outcome.key == "a" and not outcome.ok
+    assert outcome.message.startswith("slurm job 7 left the queue unfinished; its logs: ")
+
+
+def test_a_controller_that_does_not_answer_fails_no_job(configs, store, monkeypatch, capsys):
+    slurm = FakeSlurm(error="slurm_load_jobs error: Socket timed out on send/recv operation\n")
+    executor = following(configs, store, monkeypatch, slurm, {"a": "7", "b": "8_1"})
+    assert executor.poll() == [] and executor.poll() == []
+    assert executor.active() == 2
+    warnings = capsys.readouterr().err.splitlines()
+    assert warnings == ["warning: squeue did not answer (slurm_load_jobs error: Socket timed out on send/recv "
+                        "operation); still following 2 slurm jobs"]  # once a minute, not once a poll
+    slurm.error, slurm.queue = "", "8_1 RUNNING\n"
+    assert [outcome.key for outcome in executor.poll()] == ["a"]
