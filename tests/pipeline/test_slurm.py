@@ -79,8 +79,9 @@ def test_time_limit_forces_checkpoint_requeue_and_resume_with_the_same_result(co
     from pipeline.store import Store
 
     long_run = {**TINY_EXPERIMENT, "cells": TINY_EXPERIMENT["cells"][:1], "evaluations": [], "references": [],
-                # About 90 s of work: a 1-minute job is signalled 30 to 60 s after it starts (Slurm
-                # checks time limits every 30 s or so), so the first attempt cannot finish.
+                # About 90 s of work: a 1-minute job is signalled within 60 s of its start (Slurm
+                # checks time limits every 30 s or so; requeued 9 to 35 s after it started, measured),
+                # so the first attempt cannot finish.
                 "budgets": {"smoke": {"overrides": [*TINY_BUDGET, "budget.steps=8000", "budget.train_steps=60",
                                                     "budget.batch_size=8", "budget.eval_every=4000",
                                                     "budget.log_every=1000", "budget.checkpoint_every=1000"]}}}
