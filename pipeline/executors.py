@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -89,6 +90,20 @@ class _Process:
     job_file: Path
 
 
+def failure(code: int, log: Path) -> str:
+    """Why a worker process that exited with ``code`` failed: the last line of its log (the error,
+    for an exception the worker caught) or, where a signal ended it before it could say, the signal."""
+    if code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:  # a real-time signal has no name
+            name = f"signal {-code}"
+        hint = " (the kernel's out-of-memory killer sends it)" if -code == signal.SIGKILL else ""
+        return f"worker killed by {name}{hint}; its log: {log}"
+    tail = log.read_text(errors="replace").strip().splitlines()[-1:]
+    return tail[0] if tail else f"exit code {code}; its log: {log}"
+
+
 class LocalExecutor(Executor):
     name = "local"
 
@@ -119,8 +134,7 @@ class LocalExecutor(Executor):
                 continue
             del self._running[key]
             entry.job_file.unlink(missing_ok=True)
-            tail = entry.log.read_text(errors="replace").strip().splitlines()[-1:] if code else []
-            done.append(Outcome(key, code == 0, (tail[0] if tail else f"exit code {code}") if code else ""))
+            done.append(Outcome(key, code == 0, failure(code, entry.log) if code else ""))
         return done
 
     def active(self) -> int:

@@ -3,6 +3,7 @@ import subprocess
 
 from pipeline import experiments
 from pipeline.cli import make_executor, parse
+from pipeline.executors import failure
 from pipeline.jobs import Job, ReferencePayload
 from tests.pipeline.conftest import TINY_EXPERIMENT
 
@@ -84,3 +85,14 @@ def test_a_controller_that_does_not_answer_fails_no_job(configs, store, monkeypa
                         "operation); still following 2 slurm jobs"]  # once a minute, not once a poll
     slurm.error, slurm.queue = "", "8_1 RUNNING\n"
     assert [outcome.key for outcome in executor.poll()] == ["a"]
+
+
+def test_a_local_worker_names_its_error_or_the_signal_that_ended_it(tmp_path):
+    log = tmp_path / "k.log"
+    log.write_text("step 12000 ...\nTraceback (most recent call last):\nFloatingPointError: non-finite loss\n")
+    assert failure(1, log) == "FloatingPointError: non-finite loss"
+    # A killed worker's last line is whatever it printed last, not why it ended.
+    assert failure(-9, log) == f"worker killed by SIGKILL (the kernel's out-of-memory killer sends it); its log: {log}"
+    assert failure(-15, log) == f"worker killed by SIGTERM; its log: {log}"
+    log.write_text("")
+    assert failure(2, log) == f"exit code 2; its log: {log}"
