@@ -70,6 +70,29 @@ def settings_error(values: dict[str, Any]) -> str | None:
     return None
 
 
+#: How much earlier than asked Slurm may send the pre-timeout signal ("due to the resolution of event
+#: handling", sbatch(1) on --signal).
+SIGNAL_EARLY_S = 60
+#: Time a job needs from its start until submitit catches that signal (Python, torch and the
+#: unpickling of the stage): a signal before then kills the job instead of requeueing it.
+STARTUP_S = 20
+
+
+def signal_timing_error(settings: SlurmSettings) -> str | None:
+    """Why a job with these settings could be signalled before it can catch the signal, or None."""
+    limit_s = 60 * settings.timeout_min
+    earliest = limit_s - settings.signal_delay_s - SIGNAL_EARLY_S
+    if earliest >= STARTUP_S:
+        return None
+    needed = -(-(settings.signal_delay_s + SIGNAL_EARLY_S + STARTUP_S) // 60)
+    largest_delay = limit_s - SIGNAL_EARLY_S - STARTUP_S
+    return (f"slurm timeout_min={settings.timeout_min} with signal_delay_s={settings.signal_delay_s}: Slurm may "
+            f"send the pre-timeout signal up to {SIGNAL_EARLY_S} s before it is due, as early as {max(earliest, 0)} s "
+            f"after a job starts, before the job can catch it (about {STARTUP_S} s), and the job would die instead "
+            f"of being requeued; give timeout_min >= {needed}"
+            + (f" or signal_delay_s <= {largest_delay}" if largest_delay >= 0 else ""))
+
+
 class SlurmStage:
     """The callable a Slurm job runs. Checkpointable: on submitit's pre-timeout signal, the training
     loop (in a thread) is asked to stop at its next episode boundary, checkpoints, and the job is
@@ -159,6 +182,9 @@ class SlurmExecutor(Executor):
     def __init__(self, settings: SlurmSettings, folder: Path):
         if shutil.which("sbatch") is None:
             raise RuntimeError("--executor slurm needs Slurm's sbatch on PATH")
+        problem = signal_timing_error(settings)
+        if problem:
+            raise RuntimeError(problem)
         self.settings, self.folder = settings, folder
         self._jobs: dict[str, str] = {}  # stage key -> slurm job id
         self._store: Store | None = None

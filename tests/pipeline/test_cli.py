@@ -61,3 +61,19 @@ def test_a_bad_slurm_preset_is_named_before_any_work(configs, tmp_path, capsys):
                  "--figures", str(tmp_path / "figs")]) == 2
     assert f"error: {preset}: slurm key 'cpus_per_task' must be an integer >= 1, got -1" in capsys.readouterr().err
     assert not (results / "runs").exists() and not (results / "slurm").exists()
+
+
+def test_a_time_limit_too_short_for_the_pre_timeout_signal_is_refused_before_any_work(configs, tmp_path, capsys,
+                                                                                      monkeypatch):
+    import shutil
+
+    monkeypatch.setattr(shutil, "which", lambda name: f"/usr/bin/{name}")  # no cluster needed to refuse
+    configs("tiny", TINY_EXPERIMENT)
+    results = tmp_path / "results"
+    assert main(["run", "tiny", "--executor", "slurm", "--timeout-min", "1", "--signal-delay-s", "30",
+                 "--results", str(results), "--figures", str(tmp_path / "figs")]) == 2
+    error = capsys.readouterr().err
+    assert ("error: slurm timeout_min=1 with signal_delay_s=30: Slurm may send the pre-timeout signal up to 60 s "
+            "before it is due, as early as 0 s after a job starts") in error
+    assert error.rstrip().endswith("give timeout_min >= 2")
+    assert not (results / "runs").exists() and not (results / "slurm").exists()
