@@ -15,11 +15,12 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
 from tia.config import SWEEP_HINT, ConfigError, config_dir
-from tia.rundir import RunDirError, atomic_write_bytes, os_error_message
+from tia.rundir import RunDirError, os_error_message
 
 from pipeline import report, runner, stamps
 from pipeline.executors import DebugExecutor, Executor, LocalExecutor
@@ -38,10 +39,13 @@ def _store(args: argparse.Namespace) -> Store:
 def check_writable(*folders: Path) -> None:
     """Fail before any work when an output folder cannot be written (read-only, missing parent)."""
     for folder in folders:
-        probe = folder / ".write-test"
         try:
-            atomic_write_bytes(probe, b"")
-            probe.unlink()
+            folder.mkdir(parents=True, exist_ok=True)
+            # A probe of its own: pipelines started together on one results folder must not
+            # remove each other's.
+            fd, probe = tempfile.mkstemp(dir=folder, prefix=".write-test.")
+            os.close(fd)
+            os.unlink(probe)
         except OSError as error:
             raise RuntimeError(f"cannot write to {folder}: {os_error_message(error)} (--results / --figures)") \
                 from None

@@ -77,3 +77,25 @@ def test_a_time_limit_too_short_for_the_pre_timeout_signal_is_refused_before_any
             "before it is due, as early as 0 s after a job starts") in error
     assert error.rstrip().endswith("give timeout_min >= 2")
     assert not (results / "runs").exists() and not (results / "slurm").exists()
+
+
+def test_pipelines_started_together_check_one_results_folder_without_tripping_each_other(tmp_path):
+    import threading
+
+    from pipeline.cli import check_writable
+
+    errors = []
+
+    def check() -> None:
+        for _ in range(300):
+            try:
+                check_writable(tmp_path / "results", tmp_path / "figs")
+            except RuntimeError as error:  # another check removed the probe this one wrote
+                errors.append(error)
+
+    threads = [threading.Thread(target=check) for _ in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert errors == [] and not list((tmp_path / "results").iterdir())
