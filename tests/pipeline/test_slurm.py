@@ -79,7 +79,7 @@ def test_time_limit_forces_checkpoint_requeue_and_resume_with_the_same_result(co
     from pipeline.store import Store
 
     long_run = {**TINY_EXPERIMENT, "cells": TINY_EXPERIMENT["cells"][:1], "evaluations": [], "references": [],
-                # About 3 minutes of work on this 2-core Intel Xeon (9 on a slow day): a 2-minute job
+                # About 3 minutes of work on this 2-core Intel Xeon (10 in CI on a slow day): a 2-minute job
                 # whose signal is due 40 s before its end gets it 20 to 80 s after it starts (Slurm may
                 # send it up to 60 s early), so the first attempt cannot finish.
                 "budgets": {"smoke": {"overrides": [*TINY_BUDGET, "budget.steps=12000", "budget.train_steps=60",
@@ -91,7 +91,7 @@ def test_time_limit_forces_checkpoint_requeue_and_resume_with_the_same_result(co
     runner.run(experiment, clean, DebugExecutor(threads=1))  # the thread count of the Slurm jobs: same numbers
     # Every attempt checkpoints and makes progress; the requeue cap only has to outlast a machine
     # several times slower than the one the work was sized on (at a third of its speed, with the
-    # learning test beside it: attempts of 20 to 80 s through 9 minutes of work).
+    # learning test beside it: 10 attempts of 41 to 87 s).
     executor = SlurmExecutor(SlurmSettings(timeout_min=2, cpus_per_task=1, mem_gb=2, signal_delay_s=40,
                                            max_num_timeout=40), store.root / "slurm")
     result = runner.run(experiment, store, executor)
