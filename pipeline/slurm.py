@@ -74,8 +74,8 @@ def settings_error(values: dict[str, Any]) -> str | None:
 #: handling", sbatch(1) on --signal).
 SIGNAL_EARLY_S = 60
 #: Time a job needs from its start until submitit catches that signal (Python, then the unpickling
-#: of the stage): a signal before then kills the job instead of requeueing it. About 1.5 s on an idle
-#: node here; the rest is room for a loaded node or a slow shared file system.
+#: of the stage): a signal before then kills the job instead of requeueing it. Its imports took about
+#: 1 s here; the rest is room for a loaded node or a slow shared file system.
 STARTUP_S = 20
 
 
