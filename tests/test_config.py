@@ -24,12 +24,14 @@ def test_identity_ignores_where_and_how_a_run_executes():
     assert identity(a) != identity(load(["seed=1"]))
 
 
-def test_a_key_at_its_neutral_default_leaves_the_identity_of_older_runs_unchanged():
+@pytest.mark.parametrize("section, key, changed", [("method", "lambda_os_warmup", 1000),
+                                                  ("model", "width_scale", 0.25)])
+def test_a_key_at_its_neutral_default_leaves_the_identity_of_older_runs_unchanged(section, key, changed):
     tia = ["method=tia", "model=manyworld_tia"]
     older = to_dict(load(tia))
-    del older["method"]["lambda_os_warmup"]  # a config.yaml written before the key existed
+    del older[section][key]  # a config.yaml written before the key existed
     assert identity(load(tia)) == identity(older)
-    assert identity(load([*tia, "method.lambda_os_warmup=1000"])) != identity(older)
+    assert identity(load([*tia, f"{section}.{key}={changed}"])) != identity(older)
 
 
 @pytest.mark.parametrize("overrides, message", [
@@ -49,6 +51,7 @@ def test_a_key_at_its_neutral_default_leaves_the_identity_of_older_runs_unchange
     (["method=dreamerv2", "env=atari", "method.replay_capacity=0"], "'method.replay_capacity' must be positive, got 0"),
     (["method=tia", "model=manyworld_tia", "method.lambda_os_warmup=-5"],
      "'method.lambda_os_warmup' must be 0 (none) or positive, got -5"),
+    (["model.width_scale=0"], "'model.width_scale' must be positive, got 0"),
 ])
 def test_bad_input_names_the_key_and_the_valid_choices(overrides, message):
     with pytest.raises(ConfigError) as error:

@@ -165,6 +165,7 @@ class ModelConfig:
     distractor_deter: int | None = None  # TIA only: distractor GRU size
     distractor_stoch: int | None = None  # TIA only: distractor stochastic size
     width: float  # multiplies every width above (model-capacity experiment); params grow ~ width^2
+    width_scale: float  # multiplies them again: a budget's scale-down that an experiment's width grid keeps
 
 
 #: The keys that size TIA's distractor model: every one required by TIA, none allowed otherwise.
@@ -335,7 +336,7 @@ EXECUTION_KEYS = ("run_dir", "device", "threads", "logger", "cuda")
 #: Keys added after runs had been made, at the default that computes what those runs computed, bit
 #: for bit: at that default a key stays out of a run's identity, so that the runs keep their keys
 #: (and resume) and their committed results stay current.
-NEUTRAL_DEFAULTS = {("method", "lambda_os_warmup"): 0}
+NEUTRAL_DEFAULTS = {("method", "lambda_os_warmup"): 0, ("model", "width_scale"): 1.0}
 TAGGED_UNIONS = {"method": {name: entry.config for name, entry in METHODS.items()},
                  "env": {name: entry.config for name, entry in ENVS.items()}}
 
@@ -423,7 +424,8 @@ def _check_consistency(config: Config) -> None:
                 "budget.batch_size": budget.batch_size, "budget.batch_length": budget.batch_length,
                 "budget.eval_every": budget.eval_every, "budget.log_every": budget.log_every,
                 "budget.checkpoint_every": budget.checkpoint_every, "agent.horizon": config.agent.horizon,
-                "env.action_repeat": config.env.action_repeat, "model.width": config.model.width}
+                "env.action_repeat": config.env.action_repeat, "model.width": config.model.width,
+                "model.width_scale": config.model.width_scale}
     if isinstance(config.method, DreamerV2Method):
         positive["method.replay_capacity"] = config.method.replay_capacity
     for key, value in positive.items():

@@ -5,3 +5,4 @@ deter: 170
 stoch: 26
 units: 200
 width: 1.0
+width_scale: 1.0

@@ -77,6 +77,13 @@ def test_width_multiplier_scales_every_width():
     assert 3.5 < double / 10_272_329 < 4.5
 
 
+@pytest.mark.parametrize("method", ["dreamer", "tia"])
+def test_width_scale_multiplies_the_width_multiplier(method):
+    counts = [dmc_agent(method, 6, *overrides).parameter_counts()["world_model"]
+              for overrides in (["model.width=0.5"], ["model.width=2.0", "model.width_scale=0.25"])]
+    assert counts[0] == counts[1]
+
+
 @pytest.mark.parametrize("size", [32, 64])
 def test_decoder_equals_the_plain_transposed_convolutions(size):
     decoder = ConvDecoder(40, 6, size, 3)

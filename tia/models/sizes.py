@@ -1,4 +1,4 @@
-"""Layer widths of one run after the width multiplier."""
+"""Layer widths of one run after the width multipliers (``model.width`` times ``model.width_scale``)."""
 
 from __future__ import annotations
 
@@ -22,12 +22,12 @@ def _scale(value: int, width: float) -> int:
 
 
 def task_sizes(model: ModelConfig) -> Sizes:
-    w = model.width
+    w = model.width * model.width_scale
     return Sizes(_scale(model.cnn_depth, w), _scale(model.deter, w), _scale(model.stoch, w), _scale(model.units, w))
 
 
 def distractor_sizes(model: ModelConfig) -> Sizes:
     """TIA's distractor model (a validated config has all of tia.config.DISTRACTOR_SIZE_KEYS for TIA)."""
-    w = model.width
+    w = model.width * model.width_scale
     return Sizes(_scale(model.distractor_cnn_depth, w), _scale(model.distractor_deter, w),
                  _scale(model.distractor_stoch, w), _scale(model.units, w))
