@@ -3,7 +3,7 @@ import json
 import pytest
 
 from pipeline import experiments
-from tia.bench import PRESETS, main, preset_overrides
+from tia.bench import PRESETS, SIZES, main, preset_overrides
 from tia.config import load
 
 
@@ -30,8 +30,18 @@ def test_the_mini_preset_measures_the_miniature_experiments_settings():
     assert (config.budget.batch_size, config.budget.batch_length) == (16, 32)
     assert (config.model.width, config.agent.imagine_starts, config.agent.free_nats) == (0.5, 64, 0.3)
     assert config.agent.model_lr == 1.0e-3
-    # The runs' schedule too, which the experiment sets for its own budget only.
-    assert [run.config.budget for run in experiments.load("mini_manyworld").runs] == [config.budget] * 10
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_every_preset_measures_its_experiments_schedule_and_learning_settings(name):
+    """The runs' schedule too, which an experiment may set for one budget only (budgets.<budget>)."""
+    preset = PRESETS[name]
+    runs = experiments.load(preset["experiment"], [f"budget={preset['budget']}"] if "budget" in preset else []).runs
+    config = load(["method=dreamer", f"model={preset['size']}_dreamer", *SIZES[preset["size"]][0],
+                   *preset_overrides(name)])
+    for run in runs:
+        assert (run.config.budget, run.config.agent) == (config.budget, config.agent)
+        assert run.config.model.width_scale == config.model.width_scale
 
 
 def test_bench_measures_the_v2_methods_at_the_atari_size_and_skips_what_has_no_preset(capsys, tmp_path):

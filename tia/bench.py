@@ -13,6 +13,7 @@ its peak memory is its own.
     python -m tia.bench      # Dreamer and TIA at the ManyWorld and DMC sizes, CPU (and CUDA if present)
     python -m tia.bench --sizes manyworld --methods dreamer,tia,inverse --batch 16x32 --repeats 5
     python -m tia.bench --preset mini   # the CPU miniature's exact settings (mini_manyworld's runs)
+    python -m tia.bench --preset dmc_cpu   # a DMC run of paper_dmc budget=cpu (dmc_curves' settings)
 """
 
 from __future__ import annotations
@@ -31,23 +32,25 @@ SIZES = {
     "dmc": (["env.image_size=64", "env.time_limit=1000", "env.action_repeat=2"], (64, 64, 3), 6),
     "atari": (["env=atari"], (64, 64, 1), 18),
 }
-#: Presets: the experiment whose settings (budget, overrides) a preset measures, and its size and threads.
-PRESETS = {"mini": {"experiment": "mini_manyworld", "size": "manyworld", "threads": 1}}
+#: Presets: the experiment whose settings (overrides, at its own budget unless one is given) a preset
+#: measures, and its size and threads.
+PRESETS = {"mini": {"experiment": "mini_manyworld", "size": "manyworld", "threads": 1},
+           "dmc_cpu": {"experiment": "dmc_curves", "budget": "cpu", "size": "dmc", "threads": 1}}
 MATMUL_SIZE = 4096
 #: Sizes whose env collection is timed with the size's policy (DMC's envs: ``--sections envs``).
 COLLECTED_SIZES = ("manyworld", "atari")
 
 
 def preset_overrides(name: str) -> list[str]:
-    """The config overrides of a preset: its experiment's budget, shared overrides and that budget's
-    own (``budgets.<budget>.overrides``), read from the experiment file so the benchmark measures
-    exactly what that experiment trains."""
+    """The config overrides of a preset: its budget (else its experiment's), the experiment's shared
+    overrides and that budget's own (``budgets.<budget>.overrides``), read from the experiment file so
+    the benchmark measures exactly what that experiment trains."""
     import yaml
 
     from tia.config import config_dir
 
     spec = yaml.safe_load((config_dir() / "experiment" / f"{PRESETS[name]['experiment']}.yaml").read_text())
-    budget = spec.get("budget", "paper")
+    budget = PRESETS[name].get("budget", spec.get("budget", "paper"))
     own = ((spec.get("budgets") or {}).get(budget) or {}).get("overrides", [])
     return [f"budget={budget}", *spec.get("overrides", []), *own]
 
@@ -287,7 +290,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--preset", default=None, choices=sorted(PRESETS),
                         help="an experiment's exact settings: mini = mini_manyworld (ManyWorld size, its budget's "
-                             "batch, its overrides, 1 thread); --sizes, --batch and --threads are then not used")
+                             "batch, its overrides, 1 thread), dmc_cpu = dmc_curves at budget=cpu (DMC size, "
+                             "1 thread); --sizes, --batch and --threads are then not used")
     parser.add_argument("--methods", default="dreamer,tia",
                         help="comma-separated: dreamer, tia, inverse (ManyWorld and DMC sizes), dreamerv2, tia_v2 "
                              "(Atari size); a method without a preset at a size is skipped there")

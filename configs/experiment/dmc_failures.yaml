@@ -6,6 +6,8 @@ description: >-
 outputs: [fig12]
 budget: paper
 seeds: [0]
+budgets:
+  cpu: {episodes: 5, overrides: [model.width_scale=0.25]}  # the structure in a day: see configs/budget/cpu.yaml
 grid:
   env: [dmc]
   env.task: [walker_run]

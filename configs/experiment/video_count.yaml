@@ -8,6 +8,7 @@ budget: paper
 seeds: [0, 1, 2, 3, 4]
 budgets:
   smoke: {seeds: [0], episodes: 2}  # the structure in minutes: one seed per cell, 2 episodes per evaluation
+  cpu: {seeds: [0, 1], episodes: 5, overrides: [model.width_scale=0.25]}  # the structure in a day: see configs/budget/cpu.yaml
 overrides:
   - env.video_source=embedded:train_crops
 grid:

@@ -49,8 +49,11 @@ def origin(experiment: Experiment, sources: dict[str, Any]) -> str:
     if not experiment.runs:
         return "drawn from configs/ and the envs, no runs"
     commits = sorted({(run.get("git_commit") or "unknown")[:7] for run in sources.get("runs", {}).values()})
+    # A budget's width scale shrinks every model, the widths a figure's axis names included.
+    scales = "".join(f"model widths x{scale:g}, " for scale in
+                     sorted({run.config.model.width_scale for run in experiment.runs} - {1.0}))
     return (f"experiment {experiment.output_name}, budget {experiment.budget}, seeds "
-            f"{', '.join(map(str, experiment.seeds))}, commit {', '.join(commits) or '-'}")
+            f"{', '.join(map(str, experiment.seeds))}, {scales}commit {', '.join(commits) or '-'}")
 
 
 def save_figure(ctx: Context, paper_id: str, figure, provenance: dict[str, Any]) -> list[Path]:

@@ -156,6 +156,18 @@ def test_the_paper_level_experiments_name_every_output_of_their_benchmark(name, 
     assert {"dreamer", "tia", "inverse"} <= {r.labels["method"] for part in fig6 for r in part.runs}
 
 
+def test_the_dmc_miniature_keeps_every_outputs_cells_at_two_seeds_and_a_quarter_of_every_width():
+    paper, cpu = experiments.load("paper_dmc"), experiments.load("paper_dmc", ["budget=cpu"])
+    schedule = experiments.load("dmc_failures", ["budget=cpu"]).runs[0].config.budget
+    for part, miniature in zip(paper.parts, cpu.parts, strict=True):
+        assert {r.cell for r in miniature.runs} == {r.cell for r in part.runs}, part.name
+        assert {r.seed for r in miniature.runs} == ({0} if part.name == "dmc_failures" else {0, 1})
+        assert all((r.config.model.width_scale, r.config.budget) == (0.25, schedule) for r in miniature.runs)
+    # Fig. 1's grid keeps its three widths; the budget's scale shrinks all of them.
+    capacity = next(part for part in cpu.parts if part.name == "model_capacity")
+    assert sorted({r.config.model.width for r in capacity.runs}) == [0.5, 1.0, 2.0]
+
+
 def test_the_atari_miniature_keeps_fig7s_structure_at_minutes_per_run():
     paper, cpu = experiments.load("paper_atari"), experiments.load("paper_atari", ["budget=cpu"])
     cells = {(r.labels["task"], r.labels["method"]) for r in cpu.runs}

@@ -4,8 +4,10 @@ import pandas as pd
 import pytest
 
 from pipeline.aggregate import COLUMNS
+from pipeline import experiments
 from pipeline.experiments import Evaluation, Experiment, Run
 from pipeline.renderers import RENDERERS, Context
+from pipeline.renderers.common import origin
 from pipeline.renderers.curves import last_fifth_move
 from pipeline.stats import iqm_confidence_interval, welch_t_test
 from tia.config import load
@@ -111,6 +113,13 @@ def test_video_count_figures_split_by_count(store):
     assert boxes["TIA\n737 videos"] == [739.0]
 
 
+def test_an_outputs_origin_names_the_width_scale_of_its_budget():
+    sources = {"runs": {"a": {"git_commit": "0123456789"}}}
+    assert origin(experiments.load("model_capacity", ["budget=cpu"]), sources) == (
+        "experiment model_capacity+budget-cpu, budget cpu, seeds 0, 1, model widths x0.25, commit 0123456")
+    assert "widths" not in origin(experiments.load("model_capacity"), sources)
+
+
 def test_tables_and_figures_name_methods_and_policies_as_their_registries_do(monkeypatch):
     from tia.config import METHODS, MethodEntry
 
@@ -134,7 +143,7 @@ def media_run(store, key: str, method: str, cell: str, **labels):
     media.mkdir(parents=True)
     frames = np.zeros((1, 4, 8, 8, 3), np.uint8)  # (B, T, H, W, 3)
     np.savez(media / "recon_00001000.npz", **{panel: frames for panel, _ in PANELS[method]})
-    return Run(cell, 0, None, key, {"method": method, "seed": 0, "distractors": None, **labels})
+    return Run(cell, 0, load([f"method={method}"]), key, {"method": method, "seed": 0, "distractors": None, **labels})
 
 
 def test_reconstruction_rows_are_named_by_their_model_and_fig12_shows_every_tia_cell(store):
