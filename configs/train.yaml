@@ -13,6 +13,10 @@ defaults:
   # the paper's Atari schedule, not its DMC one.
   - optional budget_env: ${env}_${budget}
 
+# Every model preset at the paper's widths; a budget's experiments may scale them all (tia/config.py ModelConfig).
+model:
+  width_scale: 1.0
+
 seed: 0
 run_dir: null
 device: auto

@@ -8,4 +8,3 @@ distractor_cnn_depth: 16
 distractor_deter: 600
 distractor_stoch: 32
 width: 1.0
-width_scale: 1.0

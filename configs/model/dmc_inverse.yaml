@@ -5,4 +5,3 @@ deter: 283
 stoch: 42
 units: 400
 width: 1.0
-width_scale: 1.0

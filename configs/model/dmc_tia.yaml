@@ -8,4 +8,3 @@ distractor_cnn_depth: 26
 distractor_deter: 200
 distractor_stoch: 30
 width: 1.0
-width_scale: 1.0

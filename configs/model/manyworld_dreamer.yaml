@@ -5,4 +5,3 @@ deter: 170
 stoch: 26
 units: 200
 width: 1.0
-width_scale: 1.0

@@ -2,6 +2,7 @@ import pytest
 
 from pipeline import experiments
 from pipeline.experiments import ExperimentError
+from tia.config import load
 from tests.pipeline.conftest import TINY_EXPERIMENT
 
 
@@ -158,7 +159,7 @@ def test_the_paper_level_experiments_name_every_output_of_their_benchmark(name, 
 
 def test_the_dmc_miniature_keeps_every_outputs_cells_at_two_seeds_and_a_quarter_of_every_width():
     paper, cpu = experiments.load("paper_dmc"), experiments.load("paper_dmc", ["budget=cpu"])
-    schedule = experiments.load("dmc_failures", ["budget=cpu"]).runs[0].config.budget
+    schedule = load(["env=dmc", "budget=cpu"]).budget  # configs/budget/cpu.yaml, no member changes it
     for part, miniature in zip(paper.parts, cpu.parts, strict=True):
         assert {r.cell for r in miniature.runs} == {r.cell for r in part.runs}, part.name
         assert {r.seed for r in miniature.runs} == ({0} if part.name == "dmc_failures" else {0, 1})
