@@ -60,7 +60,7 @@ def _variant_cost(name: str, budget: str) -> str | None:
 
 def _command(experiment: Experiment) -> str:
     """The command that produces an experiment's outputs, with its cost at its budget and the cheaper ones."""
-    costs = [f"{_cost(experiment)} at budget `{experiment.budget}`"]
+    costs = [_cost(experiment)]
     for budget in VARIANTS:
         cost = _variant_cost(experiment.name, budget) if budget != experiment.budget else None
         costs += [f"`budget={budget}`: {cost}"] if cost else []
@@ -133,7 +133,8 @@ def _section(paper_id: str, rendered: list[Rendered], store: Store) -> list[str]
     missing = [r for r in listing if not r.has(paper_id)]
     if missing:
         lines += ["Not yet run:" if len(missing) < len(listing) else "**Ours**: no data yet; not yet run:", ""]
-        lines += [f"- `{r.experiment.output_name}`: {_command(r.experiment)}" for r in missing] + [""]
+        lines += [f"- `{r.experiment.output_name}`, budget `{r.experiment.budget}`: {_command(r.experiment)}"
+                  for r in missing] + [""]
     if not listing:
         lines += ["**Ours**: no experiment produces it yet.", ""]
     return lines

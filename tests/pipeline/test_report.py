@@ -17,8 +17,8 @@ def test_every_output_and_claim_is_in_the_report_with_the_command_that_produces_
     positions = [report.index(f"## {heading(paper_id)}: {RENDERERS[paper_id].title}\n") for paper_id in PAPER_ORDER]
     assert positions == sorted(positions)  # the paper's order
     # Without data: the command and its cost, at the experiment's budget, its cpu miniature and at smoke.
-    assert ("- `dmc_transfer`: `python -m pipeline run dmc_transfer` (75 runs, 75,000,000 env steps at budget "
-            "`paper`; `budget=cpu`: 30 runs, 600,000 env steps; `budget=smoke`: 15 runs, 45,000 env steps)") in report
+    assert ("- `dmc_transfer`, budget `paper`: `python -m pipeline run dmc_transfer` (75 runs, 75,000,000 env "
+            "steps; `budget=cpu`: 30 runs, 600,000 env steps; `budget=smoke`: 15 runs, 45,000 env steps)") in report
     for claim in CLAIMS:
         if claim.output != "text_pixel_share":
             assert f"| {claim.text} | {claim.output} | - | - | no data: run `python -m pipeline run" in report
