@@ -45,7 +45,7 @@ def test_the_numbers_trace_back_to_one_run_of_the_configured_experiment():
     assert set(runs) == {run.key for run in experiment.runs} and len(runs) == 35
     commits = {run["git_commit"] for run in runs.values()}
     assert len(commits) == 1 and f"commit {commits.pop()[:7]}" in table4()["caption"]
-    assert {run["env_steps"] for run in runs.values()} == {27500}
+    assert {run["env_steps"] for run in runs.values()} == {run.config.budget.steps for run in experiment.runs}
     frame = pd.read_csv(RESULTS / "manyworld_cpu" / "long.csv")
     finals = frame[(frame["source"] == "eval") & (frame["metric"] == "return")]
     final = {(row.run, row.eval): row.value for row in finals.itertuples()}
