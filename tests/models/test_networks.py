@@ -1,5 +1,6 @@
 import pytest
 import torch
+from torch.utils._python_dispatch import TorchDispatchMode
 
 from tia.agents.agent import Agent
 from tia.config import load
@@ -93,6 +94,30 @@ def test_decoder_equals_the_plain_transposed_convolutions(size):
         x = deconv(x)
         x = torch.relu(x) if i < 3 else x
     torch.testing.assert_close(decoder(feat), x.permute(0, 2, 3, 1), rtol=1e-5, atol=1e-5)
+
+
+class _ReluBackwardStrides(TorchDispatchMode):
+    """Records the strides of (gradient, saved output) at every ReLU backward."""
+
+    def __init__(self):
+        super().__init__()
+        self.calls = []
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        if func is torch.ops.aten.threshold_backward.default:
+            self.calls.append((args[0].stride(), args[1].stride()))
+        return func(*args, **(kwargs or {}))
+
+
+@pytest.mark.parametrize("size", [32, 64])
+def test_every_relu_backward_sees_one_memory_layout(size):
+    # Mixed layouts (channels-last gradient, contiguous output or the reverse) make ReLU's backward
+    # 10-25x slower: the encoder's matmul layer and the decoder's first layer used to mix them.
+    encoder, decoder = ConvEncoder(6, size), ConvDecoder(40, 6, size)
+    with _ReluBackwardStrides() as mode:
+        decoder(encoder(torch.rand(5, size, size, 3))[:, :40]).square().sum().backward()
+    assert len(mode.calls) == 7  # four encoder layers, three hidden decoder layers
+    assert all(grad == saved for grad, saved in mode.calls), mode.calls
 
 
 def test_dreamerv2_atari_networks_match_the_original_parameter_counts():

@@ -38,3 +38,12 @@ def test_input_without_gradient_gets_none():
     out = conv_transpose2d(x, weight, bias, 2)
     out.sum().backward()
     assert x.grad is None and weight.grad is not None and bias.grad is not None
+
+
+@pytest.mark.parametrize("memory_format", [torch.contiguous_format, torch.channels_last])
+def test_input_gradient_has_the_input_memory_layout(memory_format):
+    # ReLU's backward before the layer is 10-25x slower when its two operands' layouts differ.
+    x = torch.randn(2, 4, 3, 3).contiguous(memory_format=memory_format).requires_grad_()
+    weight, bias = torch.randn(4, 2, 3, 3), torch.zeros(2)
+    conv_transpose2d(x, weight, bias, 2).sum().backward()
+    assert x.grad.is_contiguous(memory_format=memory_format)

@@ -82,15 +82,19 @@ class ConvEncoder(nn.Module):
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         batch_shape = obs.shape[:-3]  # obs: (*B, H, W, C)
         x = to_nchw(obs.reshape(-1, *obs.shape[-3:]))
-        *hidden, last = self.convs
+        *hidden, penultimate, last = self.convs
         for conv in hidden:
             x = self.act(conv(x))
+        x = penultimate(x)
         if x.shape[-2:] == last.kernel_size:
             # A valid conv whose kernel covers its whole input is a matmul; the CPU conv kernels,
             # above all their input gradient, are several times slower on this shape.
-            x = F.linear(x.flatten(1), last.weight.flatten(1), last.bias)  # (N, E); flattens x in (C, H, W) order
+            x = F.linear(self.act(x.contiguous()).flatten(1), last.weight.flatten(1), last.bias)  # (N, E)
         else:
-            x = last(x)
+            x = last(self.act(x)).contiguous()
+        # Activations that precede a flatten run after the reorder to its (C, H, W) order, so that the
+        # gradient coming back has their memory layout: ReLU's backward is 10-25x slower on operands
+        # of mixed layouts.
         return self.act(x).reshape(*batch_shape, self.out_dim)  # (*B, E)
 
 
@@ -121,7 +125,7 @@ class ConvDecoder(nn.Module):
         first = self.deconvs[0]
         k = first.kernel_size[0]
         x = (x @ first.weight.reshape(self.in_dim, -1)).reshape(-1, first.out_channels, k, k)
-        x = self.act(x + first.bias[None, :, None, None]).contiguous(memory_format=torch.channels_last)
+        x = self.act(x + first.bias[None, :, None, None])  # (N, 4d, k, k)
         for i, deconv in enumerate(self.deconvs[1:], start=1):
             x = conv_transpose2d(x, deconv.weight, deconv.bias, deconv.stride[0])
             if i < len(self.deconvs) - 1:

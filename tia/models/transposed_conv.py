@@ -42,6 +42,9 @@ class _ConvTranspose2d(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor, stride: int) -> torch.Tensor:
+        # The input gradient leaves in the input's memory layout: an elementwise backward before this
+        # layer (ReLU's) is 10-25x slower on operands of mixed layouts.
+        ctx.input_channels_last = x.is_contiguous(memory_format=torch.channels_last)
         x = x.contiguous(memory_format=torch.channels_last)  # (N, Cin, H, W)
         ctx.save_for_backward(x, weight)
         ctx.stride = stride
@@ -67,6 +70,8 @@ class _ConvTranspose2d(torch.autograd.Function):
         grad_x = grad_weight = grad_bias = None
         if ctx.needs_input_grad[0]:
             grad_x = F.conv2d(grad, weight, stride=stride)
+            if not ctx.input_channels_last:
+                grad_x = grad_x.contiguous()
         if ctx.needs_input_grad[1]:
             grad_weight = _conv_backward(x, grad, weight, None, [stride] * 2, [0, 0], [1, 1], False, [0, 0], 1,
                                          [False, True, False])[1]
