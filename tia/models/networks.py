@@ -85,6 +85,9 @@ class ConvEncoder(nn.Module):
         *hidden, penultimate, last = self.convs
         for conv in hidden:
             x = self.act(conv(x))
+        # Activations that precede a flatten run after the reorder to its (C, H, W) order, so that the
+        # gradient coming back has their memory layout: ReLU's backward is 10-25x slower on operands
+        # of mixed layouts.
         x = penultimate(x)
         if x.shape[-2:] == last.kernel_size:
             # A valid conv whose kernel covers its whole input is a matmul; the CPU conv kernels,
@@ -92,9 +95,6 @@ class ConvEncoder(nn.Module):
             x = F.linear(self.act(x.contiguous()).flatten(1), last.weight.flatten(1), last.bias)  # (N, E)
         else:
             x = last(self.act(x)).contiguous()
-        # Activations that precede a flatten run after the reorder to its (C, H, W) order, so that the
-        # gradient coming back has their memory layout: ReLU's backward is 10-25x slower on operands
-        # of mixed layouts.
         return self.act(x).reshape(*batch_shape, self.out_dim)  # (*B, E)
 
 
