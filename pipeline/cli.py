@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -134,6 +135,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.dry_run:
         return 0
     executor = make_executor(args, experiment, store)
+    # `kill` stops the workers as Ctrl-C does (the runner ends them on the way out), where the default
+    # action would end this process alone.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     result = runner.run(experiment, store, executor, keep_going=args.keep_going, device=args.device)
     for part in experiment.parts:
         render(part, store)
@@ -311,6 +315,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ExperimentError, ConfigError, RunDirError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted: finished stages are kept, and the next `pipeline run` resumes unfinished runs from "
+              "their last checkpoint", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # `python -m pipeline list | head`: the reader has what it wanted
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

@@ -122,8 +122,8 @@ class LocalExecutor(Executor):
             log = self.log_dir / f"{job.key}.log"
             env = {**os.environ, "OMP_NUM_THREADS": str(self.threads), "MKL_NUM_THREADS": str(self.threads)}
             with open(log, "ab") as out:
-                process = subprocess.Popen([sys.executable, "-m", "pipeline.worker", name], stdout=out,
-                                           stderr=subprocess.STDOUT, env=env, start_new_session=True)
+                process = subprocess.Popen([sys.executable, "-m", "pipeline.worker", name, str(os.getpid())],
+                                           stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True)
             self._running[job.key] = _Process(job, process, log, Path(name))
 
     def poll(self) -> list[Outcome]:

@@ -2,12 +2,16 @@
 
 The only place where the pipeline calls the learner, through its public API: ``tia.train.train``
 and ``tia.evaluate.evaluate`` / ``evaluate_policy``. Executors call :func:`execute` in-process
-(debug), in a subprocess (``python -m pipeline.worker <job.json>``, local) or in a Slurm job.
+(debug), in a subprocess (``python -m pipeline.worker <job.json> <pipeline pid>``, local) or in a Slurm
+job.
 """
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
+import os
+import signal
 import sys
 import traceback
 from pathlib import Path
@@ -57,8 +61,24 @@ def execute(job: Job, should_stop: Callable[[], bool] | None = None) -> bool:
         raise
 
 
+PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+
+
+def end_with(pipeline_pid: int) -> None:
+    """Have the kernel send this worker SIGTERM when the pipeline process that started it dies, even by
+    SIGKILL: its flock on the stage dies with it, and an orphan still training would then share its run
+    directory with the worker of the next ``pipeline run``. Linux only; elsewhere a no-op."""
+    if sys.platform != "linux":
+        return
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != pipeline_pid:  # it died before the request could cover it
+        raise SystemExit(f"the pipeline process {pipeline_pid} that started this worker has ended")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
+    if len(args) > 1:
+        end_with(int(args[1]))
     job = Job.from_json(Path(args[0]).read_text())
     try:
         execute(job)

@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import pytest
 
 from tests.conftest import copy_configs, write_experiment
@@ -32,3 +34,24 @@ def store(tmp_path):
     from pipeline.store import Store
 
     return Store.at(tmp_path / "results", tmp_path / "paper_figs")
+
+
+def alive(pid: int) -> bool:
+    """Running, not a zombie that nobody has reaped yet (a container's init may never reap it)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def local_workers(results: Path) -> list[int]:
+    """The pids of the live local workers on jobs of this results folder (their job files are in it)."""
+    pids = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            args = cmdline.read_bytes().split(b"\0")
+        except OSError:  # ended meanwhile
+            continue
+        if b"pipeline.worker" in args and any(arg.startswith(str(results).encode()) for arg in args):
+            pids.append(int(cmdline.parent.name))
+    return [pid for pid in pids if alive(pid)]

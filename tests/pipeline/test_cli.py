@@ -1,12 +1,14 @@
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 
 from pipeline.cli import main
-from tests.pipeline.conftest import TINY_EXPERIMENT
+from tests.pipeline.conftest import TINY_EXPERIMENT, alive, local_workers
 
 HEAVY = ("torch", "matplotlib", "scipy", "pandas", "dm_control", "hydra")
 
@@ -99,3 +101,17 @@ def test_pipelines_started_together_check_one_results_folder_without_tripping_ea
     for thread in threads:
         thread.join()
     assert errors == [] and not list((tmp_path / "results").iterdir())
+
+
+def test_kill_stops_pipeline_run_and_its_workers_as_ctrl_c_does(configs, store):
+    configs("tiny", TINY_EXPERIMENT)
+    pipeline = subprocess.Popen([sys.executable, "-m", "pipeline", "run", "tiny", "--jobs", "1", "--results",
+                                 str(store.root), "--figures", str(store.figures)],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    while not local_workers(store.root):
+        time.sleep(0.05)
+    workers = local_workers(store.root)
+    pipeline.send_signal(signal.SIGTERM)
+    assert pipeline.wait(timeout=60) == 130
+    assert not any(alive(pid) for pid in workers)  # ended before the pipeline returned, not after
+    assert "interrupted: finished stages are kept" in pipeline.stderr.read()

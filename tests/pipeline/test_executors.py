@@ -1,11 +1,17 @@
+import os
 import shutil
+import signal
 import subprocess
+import sys
+import time
+
+import pytest
 
 from pipeline import experiments
 from pipeline.cli import make_executor, parse
 from pipeline.executors import failure
 from pipeline.jobs import Job, ReferencePayload
-from tests.pipeline.conftest import TINY_EXPERIMENT
+from tests.pipeline.conftest import TINY_EXPERIMENT, alive, local_workers
 
 
 def job_on(device: str) -> Job:
@@ -96,3 +102,36 @@ def test_a_local_worker_names_its_error_or_the_signal_that_ended_it(tmp_path):
     assert failure(-15, log) == f"worker killed by SIGTERM; its log: {log}"
     log.write_text("")
     assert failure(2, log) == f"exit code 2; its log: {log}"
+
+
+# A pipeline process that starts one long local job (a random policy playing for hours) and waits to
+# be killed.
+PIPELINE = """
+import sys, time
+from pathlib import Path
+from pipeline.executors import LocalExecutor
+from pipeline.jobs import Job, ReferencePayload
+from tia.config import env_preset
+
+executor = LocalExecutor(1, 1, Path(sys.argv[1]) / "logs")
+executor.submit([Job("k", ReferencePayload("random", "in_domain", env_preset("manyworld"), 10**6, 0, 0),
+                     sys.argv[1], sys.argv[1], "cpu")])
+time.sleep(600)
+"""
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="the kernel's parent-death signal is Linux's")
+@pytest.mark.parametrize("after_s", [0.0, 5.0])  # before the worker has asked for the signal, and after
+def test_a_local_worker_ends_when_its_pipeline_is_killed(tmp_path, after_s):
+    pipeline = subprocess.Popen([sys.executable, "-c", PIPELINE, str(tmp_path)])
+    while not local_workers(tmp_path):
+        time.sleep(0.05)
+    [worker] = local_workers(tmp_path)
+    time.sleep(after_s)
+    assert alive(worker)
+    os.kill(pipeline.pid, signal.SIGKILL)  # no handler runs: only the kernel can end the worker
+    pipeline.wait()
+    deadline = time.time() + 30
+    while alive(worker) and time.time() < deadline:
+        time.sleep(0.1)
+    assert not alive(worker), (tmp_path / "logs" / "k.log").read_text()
