@@ -13,7 +13,7 @@ import yaml
 
 from tests.conftest import TINY, tiny_config
 from tia.config import ConfigError, load
-from tia.rundir import RunDirError, read_metrics
+from tia.rundir import RunDirError, read_metrics, training
 from tia.train import main, train
 
 
@@ -190,6 +190,18 @@ def test_a_partial_run_says_where_it_resumes(tmp_path, capsys):
     train(tiny_config(), tmp_path / "run", progress=False)
     assert re.search(r"resuming from env step 500 \(checkpoint of \d{4}-\d\d-\d\d \d\d:\d\d:\d\d\)",
                      capsys.readouterr().err)
+
+
+def test_a_run_being_trained_elsewhere_is_refused_and_left_as_it_was(tmp_path):
+    run = tmp_path / "run"
+    calls = iter(range(100))
+    train(tiny_config(), run, progress=False, should_stop=lambda: next(calls) >= 2)
+    before = {path: path.read_bytes() for path in run.rglob("*") if path.is_file()}
+    with training(run):  # as another process resuming it would hold it
+        with pytest.raises(RunDirError, match="is being trained by another process"):
+            train(tiny_config(), run, progress=False)
+    assert {path: path.read_bytes() for path in run.rglob("*") if path.is_file()} == before
+    assert train(tiny_config(), run, progress=False)  # the lock ended with its holder: it resumes
 
 
 def test_a_damaged_latest_checkpoint_resumes_from_the_previous_one(tmp_path, capsys):

@@ -11,6 +11,7 @@ Layout (the contract with the pipeline)::
     media/             reconstructions (recon_<env step>.npz and .png)
     tensorboard/       event files, with logger=tensorboard (metrics.jsonl stays the source of truth)
     evals/             evaluations made later by tia.evaluate (<name>.json)
+    train.lock         flock held by the process training the run, so that no two do at once
     DONE               written last: the run is complete
 
 Every file is written to a temporary name in the same folder and renamed into place, so a crash
@@ -21,14 +22,16 @@ which names the file and what to do.
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import errno
+import fcntl
 import io
 import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import yaml
 
@@ -42,6 +45,7 @@ TENSORBOARD = "tensorboard"
 MEDIA = "media"
 REPLAY = "replay"
 EVALS = "evals"
+TRAIN_LOCK = "train.lock"
 
 
 class RunDirError(ValueError):
@@ -95,6 +99,27 @@ def atomic_torch_save(path: str | Path, value: Any) -> None:
     buffer = io.BytesIO()
     torch.save(value, buffer)
     atomic_write_bytes(path, buffer.getvalue())
+
+
+@contextlib.contextmanager
+def training(run_dir: str | Path) -> Iterator[None]:
+    """Hold the run's training lock for the block, or fail at once if another process holds it: two
+    processes resuming one run would write over each other's checkpoints and metrics. The kernel drops
+    the lock when its holder ends, even by ``kill -9``. A file system without flock (some network
+    mounts) cannot hold it, and training goes on unguarded there."""
+    path = Path(run_dir) / TRAIN_LOCK
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666 & ~_UMASK)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RunDirError(f"{run_dir} is being trained by another process (it holds {path}); wait for it "
+                              "to end or stop it, then rerun to resume") from None
+        except OSError:
+            pass
+        yield
+    finally:
+        os.close(fd)  # drops the flock
 
 
 # ---- checkpoints ---------------------------------------------------------------------------------

@@ -36,9 +36,9 @@ from tia.provenance import Provenance
 from tia.replay import Replay
 from tia.rollout import (EVAL_EPISODES, MEDIA_BATCHES, REPLAY_SAMPLING, TRAIN_EPISODES, AgentPolicy, derive_seed,
                          episode_return, run_episode)
-from tia.rundir import (CHECKPOINT, CONFIG, DONE, METRICS, REPLAY, RunDirError, atomic_write_json, is_done,
-                        load_checkpoint, os_error_message, read_config, read_metrics, save_checkpoint, saved_at,
-                        write_metrics, write_yaml)
+from tia.rundir import (CHECKPOINT, CONFIG, DONE, METRICS, REPLAY, TRAIN_LOCK, RunDirError, atomic_write_json,
+                        is_done, load_checkpoint, os_error_message, read_config, read_metrics, save_checkpoint,
+                        saved_at, training, write_metrics, write_yaml)
 from tia.tensorboard_log import TensorBoardLog
 
 
@@ -136,7 +136,7 @@ def check_run_dir(run_dir: Path, config: Config) -> None:
             key, there, here = diff
             raise ConfigError(f"{run_dir} holds a different run ('{key}' is {there!r} there, {here!r} here); "
                               "use another run_dir, or delete it to start over")
-    elif run_dir.is_dir() and any(run_dir.iterdir()):
+    elif run_dir.is_dir() and any(path.name != TRAIN_LOCK for path in run_dir.iterdir()):
         raise ConfigError(f"{run_dir} is not empty and holds no {CONFIG}: it is not a run directory; "
                           "use a new or empty folder")
 
@@ -383,9 +383,10 @@ def train(config: Config | dict[str, Any], run_dir: str | Path | None = None, *,
         print(f"already finished: {run_dir}", file=sys.stderr)
         return True
     run_dir.mkdir(parents=True, exist_ok=True)
-    write_yaml(run_dir / CONFIG, to_dict(config))
-    trainer = Trainer(config, run_dir, progress=sys.stderr.isatty() if progress is None else progress)
-    finished = trainer.run(should_stop or (lambda: False))
+    with training(run_dir):
+        write_yaml(run_dir / CONFIG, to_dict(config))
+        trainer = Trainer(config, run_dir, progress=sys.stderr.isatty() if progress is None else progress)
+        finished = trainer.run(should_stop or (lambda: False))
     print(f"{'done' if finished else 'stopped at a checkpoint'}: {run_dir}", file=sys.stderr)
     return finished
 
