@@ -1,8 +1,7 @@
 description: >-
   The paper's Table 4 and the ManyWorld panels of Figs. 6 (with Dreamer-Inverse), 8 and 5 on one
-  2-core CPU, with runs long enough for Dreamer's curves to converge (TIA's still rise by 9-12 %
-  over the last fifth): the miniature's settings at 27,500 env steps, 5 seeds per cell, 10-episode
-  training-time evaluations. 122 minutes on a 2-core Intel Xeon.
+  2-core CPU, with runs long enough for TIA's latest take-offs to level off: the miniature's
+  settings at 35,000 env steps, 5 seeds per cell, 10-episode training-time evaluations.
 outputs: [table4, fig6, fig8, fig5]
 budget: mini
 seeds: [0, 1, 2, 3, 4]
@@ -18,7 +17,7 @@ budgets:  # at its own budget only, so that budget=smoke stays a smoke run
   smoke: {seeds: [0], episodes: 2}  # the structure in minutes: one seed per cell, 2 episodes per evaluation
   mini:
     overrides:
-      - budget.steps=27500       # 10,000 random prefill steps, then 17,500 collected ones (2,150 updates)
+      - budget.steps=35000       # 10,000 random prefill steps, then 25,000 collected ones (2,900 updates)
       - budget.eval_episodes=10  # training-time evaluations (Fig. 6's curves): less noise for the convergence check
 # TIA has the paper's lambdas (Table 2, configs/lambdas.yaml: 600 / 2.0 with 1 distractor, 150 / 2.0
 # with 2). Dreamer-Inverse joins Table 4 as two more columns, as it joins the paper's Fig. 6.

@@ -3,7 +3,7 @@ description: >-
   settings: TIA with 2 distractors and Table 2's lambdas (success; the run manyworld_cpu trains for
   seed 0), with lambda_Os ten times larger (the distractor model takes over the reconstruction,
   failure type 1) and with lambda_Radv a hundred times smaller (the distractor model is free to take
-  the reward-relevant features). Two runs of its own, about 10 minutes on a 2-core Intel Xeon.
+  the reward-relevant features). Two runs of its own.
 outputs: [fig12]
 budget: mini
 seeds: [0]
@@ -14,7 +14,7 @@ overrides:  # manyworld_cpu's (and its budgets entry), so that its first conditi
   - agent.action_init_std=1.0
   - agent.imagine_starts=64
 budgets:
-  mini: {overrides: [budget.steps=27500, budget.eval_episodes=10]}
+  mini: {overrides: [budget.steps=35000, budget.eval_episodes=10]}
 cells:
   - {method: tia, env.distractors: 2}
 conditions:
