@@ -3,6 +3,7 @@
 import torch
 
 from tests.agents.helpers import assert_same, differ, grads, params, random_batch, small_agent
+from tia.agents.tia import JointDecoder
 
 
 def world_model_grads(agent, seed=0, env_steps=0):
@@ -81,6 +82,28 @@ def test_lambda_os_warmup_weighs_the_distractor_only_term_in_linearly():
     assert_same(warmed, full)  # after it: the full weight
     assert differ(half, full)
 
+
+
+def test_joint_decoder_equals_its_mask_conv_on_the_concatenated_mask_features():
+    decoder = JointDecoder(10, 4, 12, 5, 32, 3)
+    feat, distractor_feat = torch.randn(2, 3, 10), torch.randn(2, 3, 12)
+    params = list(decoder.parameters())
+
+    def unfolded():  # the module as the original defines it
+        task_mean, task_features = decoder.task_decoder(feat).split(3, -1)
+        distractor_mean, distractor_features = decoder.distractor_decoder(distractor_feat).split(3, -1)
+        mask = torch.sigmoid(decoder.mask_conv(torch.cat([task_features, distractor_features], -1)))
+        return {"joint": mask * task_mean + (1 - mask) * distractor_mean, "task": task_mean,
+                "distractor": distractor_mean, "mask": mask}
+
+    expected, folded = unfolded(), decoder(feat, distractor_feat)
+    for key in expected:
+        torch.testing.assert_close(folded[key], expected[key], rtol=1e-5, atol=1e-6, msg=key)
+    weights = torch.randn_like(expected["joint"])
+    expected_grads = torch.autograd.grad((expected["joint"] * weights).sum(), params)
+    folded_grads = torch.autograd.grad((folded["joint"] * weights).sum(), params)
+    for (name, _), want, got in zip(decoder.named_parameters(), expected_grads, folded_grads):
+        torch.testing.assert_close(got, want, rtol=1e-4, atol=1e-5, msg=name)
 
 def test_joint_decoder_mask_is_a_sigmoid_mix():
     agent = small_agent("tia")

@@ -34,7 +34,12 @@ def fit_head(nll: Callable[[torch.Tensor], torch.Tensor], feat: torch.Tensor, gr
 
 class JointDecoder(nn.Module):
     """Two mask decoders (task, distractor); their mask-feature maps, concatenated, go through a 1x1
-    conv and a sigmoid to one mask m that mixes the two mean images: m * task + (1 - m) * distractor."""
+    conv and a sigmoid to one mask m that mixes the two mean images: m * task + (1 - m) * distractor.
+
+    The 1x1 conv is linear and so is each decoder's last layer: each half of the conv folds into
+    its decoder's last layer, which then outputs the mean image and one mask logit instead of C
+    mask features. Same function and gradients, without the image-sized concatenation and matmul.
+    """
 
     def __init__(self, task_feat: int, task_depth: int, distractor_feat: int, distractor_depth: int,
                  image_size: int, channels: int, activation: str = "relu"):
@@ -44,11 +49,20 @@ class JointDecoder(nn.Module):
         self.distractor_decoder = ConvDecoder(distractor_feat, distractor_depth, image_size, 2 * channels, activation)
         self.mask_conv = keras_init_(nn.Linear(2 * channels, 1))  # a 1x1 conv on (..., H, W, 2C)
 
+    def _mean_and_logit(self, decoder: ConvDecoder, feat: torch.Tensor,
+                        mask_weight: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The decoder's mean image (*B, H, W, C) and its mask features' part of the mask logit (*B, H, W, 1)."""
+        channel_map = torch.block_diag(torch.eye(self.channels, device=feat.device), mask_weight[None])  # (C+1, 2C)
+        return decoder(feat, channel_map).split(self.channels, -1)
+
     def forward(self, feat: torch.Tensor, distractor_feat: torch.Tensor) -> dict[str, torch.Tensor]:
-        task_mean, task_mask_feat = self.task_decoder(feat).split(self.channels, -1)  # (B, T, H, W, C) each
-        distractor_mean, distractor_mask_feat = self.distractor_decoder(distractor_feat).split(self.channels, -1)
-        mask = torch.sigmoid(self.mask_conv(torch.cat([task_mask_feat, distractor_mask_feat], -1)))  # (B, T, H, W, 1)
-        joint = mask * task_mean + (1 - mask) * distractor_mean
+        task_weight, distractor_weight = self.mask_conv.weight[0].split(self.channels)  # (C,) each
+        task_mean, task_logit = self._mean_and_logit(self.task_decoder, feat, task_weight)
+        distractor_mean, distractor_logit = self._mean_and_logit(self.distractor_decoder, distractor_feat,
+                                                                 distractor_weight)
+        mask = torch.sigmoid(task_logit + distractor_logit + self.mask_conv.bias)  # (B, T, H, W, 1)
+        # m * task + (1 - m) * distractor, in fewer image-sized passes forward and backward
+        joint = distractor_mean + mask * (task_mean - distractor_mean)
         return {"joint": joint, "task": task_mean, "distractor": distractor_mean, "mask": mask}
 
 

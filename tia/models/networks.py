@@ -117,7 +117,10 @@ class ConvDecoder(nn.Module):
             nn.ConvTranspose2d(widths[i], widths[i + 1], k, stride=2) for i, k in enumerate(kernels))
         keras_init_(self)
 
-    def forward(self, feat: torch.Tensor) -> torch.Tensor:
+    def forward(self, feat: torch.Tensor, channel_map: torch.Tensor | None = None) -> torch.Tensor:
+        """Images (*B, H, W, out_channels) from features (*B, F); with ``channel_map`` (C', out_channels)
+        the images' channels mapped linearly to C', folded into the last layer, which is linear: one
+        transposed conv to C' channels instead of an image-sized matmul after it."""
         batch_shape = feat.shape[:-1]  # feat: (*B, F)
         x = self.dense(feat.reshape(-1, feat.shape[-1]))  # (N, in_dim), the 1x1 map
         # A transposed conv of a 1x1 map is a matmul: (N, Cin) @ (Cin, Cout k k). PyTorch's CPU
@@ -126,12 +129,15 @@ class ConvDecoder(nn.Module):
         k = first.kernel_size[0]
         x = (x @ first.weight.reshape(self.in_dim, -1)).reshape(-1, first.out_channels, k, k)
         x = self.act(x + first.bias[None, :, None, None])  # (N, 4d, k, k)
-        for i, deconv in enumerate(self.deconvs[1:], start=1):
-            x = conv_transpose2d(x, deconv.weight, deconv.bias, deconv.stride[0])
-            if i < len(self.deconvs) - 1:
-                x = self.act(x)
+        *hidden, last = self.deconvs[1:]
+        for deconv in hidden:
+            x = self.act(conv_transpose2d(x, deconv.weight, deconv.bias, deconv.stride[0]))
+        weight, bias = last.weight, last.bias  # (Cin, Cout, k, k), (Cout,)
+        if channel_map is not None:
+            weight, bias = torch.einsum("oc,ickl->iokl", channel_map, weight), channel_map @ bias
+        x = conv_transpose2d(x, weight, bias, last.stride[0])
         x = to_nhwc(x)
-        return x.reshape(*batch_shape, *x.shape[1:])  # (*B, H, W, out_channels)
+        return x.reshape(*batch_shape, *x.shape[1:])  # (*B, H, W, out_channels or C')
 
 
 class MLP(nn.Module):
