@@ -83,7 +83,6 @@ def test_lambda_os_warmup_weighs_the_distractor_only_term_in_linearly():
     assert differ(half, full)
 
 
-
 def test_joint_decoder_equals_its_mask_conv_on_the_concatenated_mask_features():
     decoder = JointDecoder(10, 4, 12, 5, 32, 3)
     feat, distractor_feat = torch.randn(2, 3, 10), torch.randn(2, 3, 12)
@@ -104,6 +103,7 @@ def test_joint_decoder_equals_its_mask_conv_on_the_concatenated_mask_features():
     folded_grads = torch.autograd.grad((folded["joint"] * weights).sum(), params)
     for (name, _), want, got in zip(decoder.named_parameters(), expected_grads, folded_grads):
         torch.testing.assert_close(got, want, rtol=1e-4, atol=1e-5, msg=name)
+
 
 def test_joint_decoder_mask_is_a_sigmoid_mix():
     agent = small_agent("tia")

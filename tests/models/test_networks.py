@@ -96,12 +96,12 @@ def test_decoder_equals_the_plain_transposed_convolutions(size):
     torch.testing.assert_close(decoder(feat), x.permute(0, 2, 3, 1), rtol=1e-5, atol=1e-5)
 
 
-
 @pytest.mark.parametrize("size", [32, 64])
 def test_a_channel_map_folded_into_the_decoder_maps_its_images(size):
     decoder = ConvDecoder(40, 6, size, 4)
     feat, channel_map = torch.randn(5, 40), torch.randn(2, 4)
     torch.testing.assert_close(decoder(feat, channel_map), decoder(feat) @ channel_map.T, rtol=1e-5, atol=1e-5)
+
 
 class _ReluBackwardStrides(TorchDispatchMode):
     """Records the strides of (gradient, saved output) at every ReLU backward."""

@@ -2,7 +2,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from tia.models.rssm import RSSM, State
+from tia.models.rssm import RSSM, DiscreteRSSM, State, observe_jointly
 
 
 def test_observe_shapes_and_state_fields():
@@ -51,6 +51,35 @@ def test_observe_equals_one_obs_step_after_another():
             torch.testing.assert_close(getattr(step_post, field), getattr(post, field)[:, t])
             torch.testing.assert_close(getattr(step_prior, field), getattr(prior, field)[:, t])
         prev = post.map(lambda x: x[:, t])  # the sample observe fed forward
+
+
+def test_rssms_filtered_jointly_equal_each_filtered_on_its_own(monkeypatch):
+    # Noise off, so that the joint loop's samples (drawn for both models at once) equal separate ones.
+    monkeypatch.setattr(torch, "randn_like", torch.zeros_like)
+    torch.manual_seed(0)
+    rssms = [RSSM(stoch=5, deter=7, hidden=6, action_dim=2, embed_dim=11),
+             RSSM(stoch=3, deter=4, hidden=8, action_dim=2, embed_dim=9)]  # unequal sizes: real blocks
+    embeds, action = [torch.randn(3, 4, 11), torch.randn(3, 4, 9)], torch.randn(3, 4, 2)
+    params = [p for rssm in rssms for p in rssm.parameters()]
+
+    def loss(filtered):
+        return sum((post.stoch * torch.arange(post.stoch.shape[-1])).sum() + prior.mean.square().sum()
+                   + post.deter.sin().sum() for post, prior in filtered)
+
+    joint = observe_jointly(rssms, embeds, action)
+    alone = [rssm.observe(embed, action) for rssm, embed in zip(rssms, embeds)]
+    for (joint_post, joint_prior), (post, prior) in zip(joint, alone):
+        for got, want in zip(joint_post + joint_prior, post + prior):
+            torch.testing.assert_close(got, want)
+    for name, got, want in zip([n for r in rssms for n, _ in r.named_parameters()],
+                               torch.autograd.grad(loss(joint), params), torch.autograd.grad(loss(alone), params)):
+        torch.testing.assert_close(got, want, msg=name)
+
+
+def test_discrete_rssms_are_not_filtered_jointly():
+    rssm = DiscreteRSSM(latents=2, classes=3, deter=4, hidden=4, action_dim=2, embed_dim=5)
+    with pytest.raises(TypeError, match="DiscreteRSSM"):
+        observe_jointly([rssm], [torch.randn(1, 2, 5)], torch.randn(1, 2, 2))
 
 
 def test_kl_matches_torch_distributions():

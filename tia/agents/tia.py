@@ -135,9 +135,9 @@ class TIAWorldModel(TaskDistractorPanels, WorldModel):
     def losses(self, batch: Batch, optimizers: Optimizers, env_steps: int) -> dict[str, Any]:
         """Fit the adversary, then J_T, J_S and the joint log-likelihood at the current parameters."""
         cfg, method = self.agent_config, self.method
-        post, prior, feat = self.task.observe(batch.obs, batch.action)
-        # s' (the distractor model's) posterior, prior and features
-        post_s, prior_s, feat_s = self.distractor.observe(batch.obs, batch.action)
+        # s' (the distractor model's) posterior, prior and features beside the task model's
+        (post, prior, feat), (post_s, prior_s, feat_s) = LatentModel.observe_together(
+            [self.task, self.distractor], batch.obs, batch.action)
         metrics = self.fit_adversaries(feat_s, batch, optimizers)
         with frozen(self.adversary):  # the distractor loss moves the features, never the adversary
             adversary_ll = -self._adversary_nll(feat_s, batch.reward)

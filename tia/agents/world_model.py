@@ -13,7 +13,7 @@ from tia.config import AgentConfig
 from tia.models import HALF_LOG_2PI
 from tia.models.distributions import diag_gaussian_entropy, unit_normal_log_prob
 from tia.models.networks import MLP, ConvEncoder
-from tia.models.rssm import RSSM, DiscreteRSSM, State
+from tia.models.rssm import RSSM, DiscreteRSSM, State, observe_jointly
 
 if TYPE_CHECKING:
     from tia.config import Config
@@ -67,6 +67,14 @@ class LatentModel(nn.Module):
         """Posterior and prior states (B, T, *) and posterior features (B, T, F)."""
         post, prior = self.rssm.observe(self.encoder(obs), action)
         return post, prior, self.rssm.feat(post)
+
+    @staticmethod
+    def observe_together(models: list["LatentModel"], obs: torch.Tensor,
+                         action: torch.Tensor) -> list[tuple[State, State, torch.Tensor]]:
+        """:meth:`observe` of several Gaussian latent models on one batch, their RSSMs filtered in one
+        step loop (:func:`tia.models.rssm.observe_jointly`)."""
+        filtered = observe_jointly([m.rssm for m in models], [m.encoder(obs) for m in models], action)
+        return [(post, prior, m.rssm.feat(post)) for m, (post, prior) in zip(models, filtered)]
 
     @staticmethod
     def kl_terms(post: State, prior: State, free_nats: float, prefix: str = "") -> tuple[torch.Tensor, dict]:

@@ -129,23 +129,14 @@ class RSSM(nn.Module):
         prior = self.img_step(prev, action)
         return self._posterior(prior.deter, self._embed_part(embed)), prior
 
-    def observe(self, embed: torch.Tensor, action: torch.Tensor,
-                start: State | None = None) -> tuple[State, State]:
+    def observe(self, embed: torch.Tensor, action: torch.Tensor) -> tuple[State, State]:
         """Filter a sequence: embed (B, T, E), action (B, T, A) with action[:, t] leading into o_t.
 
         Returns posterior and prior states with fields shaped (B, T, *). Only the GRU and the
         posterior are stepped; the prior's layers, which the filter does not feed back, run once
         on the whole sequence of deterministic states.
         """
-        batch, length = embed.shape[:2]
-        state = start if start is not None else self.initial(batch, embed.device)
-        action_parts, embed_parts = self._action_part(action).unbind(1), self._embed_part(embed).unbind(1)  # T x (B, H)
-        posts = []
-        for t in range(length):
-            state = self._posterior(self._deter_step(state, action_parts[t]), embed_parts[t])
-            posts.append(state)
-        post = stack_states(posts, 1)
-        return post, self._prior(post.deter)
+        return observe_jointly([self], [embed], action)[0]
 
     @staticmethod
     def kl(post: State, prior: State) -> torch.Tensor:
@@ -200,6 +191,17 @@ class DiscreteRSSM(RSSM):
         stoch = one_hot_sample(self.grouped(stats)).flatten(-2).to(stats.dtype)
         return DiscreteState(stats, stoch, deter)
 
+    def observe(self, embed: torch.Tensor, action: torch.Tensor) -> tuple[DiscreteState, DiscreteState]:
+        """:meth:`RSSM.observe` for the discrete state, one RSSM at a time."""
+        state = self.initial(embed.shape[0], embed.device)
+        action_parts, embed_parts = self._action_part(action).unbind(1), self._embed_part(embed).unbind(1)  # T x (B, H)
+        posts = []
+        for action_part, embed_part in zip(action_parts, embed_parts):
+            state = self._posterior(self._deter_step(state, action_part), embed_part)
+            posts.append(state)
+        post = stack_states(posts, 1)
+        return post, self._prior(post.deter)
+
     def balanced_kl(self, post: DiscreteState, prior: DiscreteState, balance: float, free: float,
                     direction: str) -> tuple[torch.Tensor, torch.Tensor]:
         """(loss, per-state KL) of KL balancing: ``balance`` weighs the term that trains the prior
@@ -217,3 +219,55 @@ class DiscreteRSSM(RSSM):
             raise ValueError(f"unknown KL direction '{direction}'; valid choices: original, paper")
         loss = balance * trains_prior.mean().clamp(min=free) + (1 - balance) * trains_post.mean().clamp(min=free)
         return loss, trains_prior.detach()
+
+
+def _block_diagonal(matrices: list[torch.Tensor], gates: int = 1) -> torch.Tensor:
+    """One matrix from the same layer of several models whose inputs and outputs are concatenated:
+    block-diagonal, or with ``gates`` row chunks per matrix (a GRU's gates, mean and std), one
+    block-diagonal matrix per chunk, stacked, so every gate stays one slice of the output."""
+    if len(matrices) == 1:
+        return matrices[0]
+    return torch.cat([torch.block_diag(*chunks) for chunks in zip(*(m.chunk(gates, 0) for m in matrices))], 0)
+
+
+def _concatenated(vectors: list[torch.Tensor], gates: int = 1) -> torch.Tensor:
+    """The bias of the layer :func:`_block_diagonal` builds: the vectors (or their gate chunks) concatenated."""
+    if len(vectors) == 1:
+        return vectors[0]
+    return torch.cat([torch.cat(chunks) for chunks in zip(*(v.chunk(gates) for v in vectors))])
+
+
+def observe_jointly(rssms: list[RSSM], embeds: list[torch.Tensor],
+                    action: torch.Tensor) -> list[tuple[State, State]]:
+    """:meth:`RSSM.observe` of several Gaussian RSSMs on one action sequence, each with its own
+    embeddings (B, T, E_k), in one step loop: their states side by side and each stepped layer
+    block-diagonal over them, so that a step costs the operations of one RSSM (at the sizes of
+    TIA's task and distractor models, the filter is bound by the number of operations, not by
+    their arithmetic). The same function as filtering each on its own; the noise of the samples
+    is drawn for all models at once, so the samples differ from those of separate calls.
+
+    Weights are sliced and transposed once per sequence, not once per step.
+    """
+    if any(isinstance(rssm, DiscreteRSSM) for rssm in rssms):
+        raise TypeError("observe_jointly filters Gaussian RSSMs; a DiscreteRSSM observes on its own")
+    stoch_sizes, deter_sizes = [r.stoch_size for r in rssms], [r.deter_size for r in rssms]
+    stoch_in = _block_diagonal([r.img_in.weight[:, :r.stoch_size] for r in rssms]).t()  # (sum S, sum H)
+    gru = (_block_diagonal([r.cell.weight_ih for r in rssms], 3), _block_diagonal([r.cell.weight_hh for r in rssms], 3),
+           _concatenated([r.cell.bias_ih for r in rssms], 3), _concatenated([r.cell.bias_hh for r in rssms], 3))
+    deter_in = _block_diagonal([r.obs_in.weight[:, :r.deter_size] for r in rssms]).t()  # (sum D, sum H)
+    stats_out = _block_diagonal([r.obs_dist.weight for r in rssms], 2).t()  # (sum H, 2 sum S): means, then stds
+    stats_bias = _concatenated([r.obs_dist.bias for r in rssms], 2)
+    action_parts = torch.cat([r._action_part(action) for r in rssms], -1).unbind(1)  # T x (B, sum H)
+    embed_parts = torch.cat([r._embed_part(e) for r, e in zip(rssms, embeds)], -1).unbind(1)  # T x (B, sum H)
+    batch = action.shape[0]
+    state = State(*(torch.zeros(batch, sum(stoch_sizes), device=action.device) for _ in range(3)),
+                  torch.zeros(batch, sum(deter_sizes), device=action.device))
+    posts = []
+    for action_part, embed_part in zip(action_parts, embed_parts):
+        deter = torch.gru_cell(F.elu(torch.mm(state.stoch, stoch_in) + action_part), state.deter, *gru)
+        hidden = F.elu(torch.mm(deter, deter_in) + embed_part)
+        state = rssms[0]._state(torch.addmm(stats_bias, hidden, stats_out), deter)
+        posts.append(state)
+    post = stack_states(posts, 1)  # fields (B, T, sum S) and (B, T, sum D)
+    per_model = zip(*(x.split(stoch_sizes, -1) for x in post[:3]), post.deter.split(deter_sizes, -1))
+    return [(State(*fields), rssm._prior(fields[-1])) for rssm, fields in zip(rssms, per_model)]
