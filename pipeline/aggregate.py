@@ -127,6 +127,11 @@ def write(experiment: Experiment, store: Store) -> Path | None:
     kept = previous[previous["stage"].isin(absent)]
     if not kept.empty:
         frame = kept if frame.empty else pd.concat([frame, kept], ignore_index=True)
+        # Rows in collect's order of stages, wherever each came from, so that the same numbers
+        # always give the same file.
+        rank = {key: i for i, key in enumerate([run.key for run in experiment.runs]
+                                               + [node.key for node in dag.build(experiment) if node.kind != TRAIN])}
+        frame = frame.sort_values("stage", key=lambda stages: stages.map(rank), kind="stable", ignore_index=True)
         old_sources = read_json(out / "sources.json", _restore_advice(out / "sources.json"))
         for section in ("runs", "evaluations"):
             sources[section].update({k: v for k, v in old_sources.get(section, {}).items() if k in absent})

@@ -1,11 +1,17 @@
 """The long table's summary: final returns per cell and evaluation, over seeds."""
 
+import json
+import shutil
+
 import pandas as pd
 import pytest
 
 from tia.returns import mean_std
 
-from pipeline.aggregate import COLUMNS, final_returns, summary
+from pipeline import dag
+from pipeline.aggregate import COLUMNS, final_returns, summary, write
+from pipeline.experiments import load
+from pipeline.jobs import TRAIN
 from pipeline.stats import iqm
 
 
@@ -32,3 +38,24 @@ def test_the_summary_takes_each_runs_final_evaluation_return_over_seeds():
     assert in_domain["iqm"] == pytest.approx(iqm([10.0, 20.0, 30.0, 60.0]))
     assert in_domain["iqm_ci_low"] <= in_domain["iqm"] <= in_domain["iqm_ci_high"]
     assert transfer["n"] == 1 and transfer["mean"] == 7.0
+
+
+def test_rows_kept_from_the_aggregates_take_their_stages_place(store):
+    # On a fresh clone some stages live only in the committed aggregates and the rerun ones come
+    # from the store; the file must not depend on which came from where.
+    experiment = load("mini_manyworld", ["budget=smoke"])
+    for i, run in enumerate(experiment.runs):
+        run_dir = store.run_dir(run.key)
+        run_dir.mkdir(parents=True)
+        for name in ("DONE", "provenance.json"):
+            (run_dir / name).write_text("{}")
+        (run_dir / "metrics.jsonl").write_text(json.dumps({"env_step": 10, "eval/return": float(i)}) + "\n")
+    for i, node in enumerate(n for n in dag.build(experiment) if n.kind != TRAIN):
+        store.eval_path(node.key).parent.mkdir(parents=True, exist_ok=True)
+        store.eval_path(node.key).write_text(json.dumps({"mean": float(i), "returns": [float(i), i + 1.0]}))
+    long_csv = write(experiment, store)
+    complete = {name: (long_csv.parent / name).read_bytes() for name in ("long.csv", "summary.csv")}
+    shutil.rmtree(store.run_dir(experiment.runs[0].key))  # its rows are now only in the aggregates
+    store.eval_path(next(n for n in dag.build(experiment) if n.kind != TRAIN).key).unlink()
+    write(experiment, store)
+    assert {name: (long_csv.parent / name).read_bytes() for name in complete} == complete
