@@ -1,7 +1,7 @@
 description: >-
   CPU miniature of the paper's Table 4 (ManyWorld: Dreamer trained with 0/1/2 distractors, TIA with
   1/2, evaluated in-domain and with 3 distractors), with the ManyWorld panels of Fig. 6, Fig. 8 and
-  the ManyWorld panel of Fig. 5. About 29 minutes on a 2-core Intel Xeon.
+  the ManyWorld panel of Fig. 5. About 29 minutes on a 2-core Intel Xeon, 36 on a 2-core AMD EPYC.
 outputs: [table4, fig6, fig8, fig5]
 budget: mini
 seeds: [0, 1]

@@ -1,4 +1,4 @@
-"""The long table's summary: final returns per cell and evaluation, over seeds."""
+"""The long table: one order of rows wherever they come from, and its summary over seeds."""
 
 import json
 import shutil
