@@ -135,8 +135,10 @@ def write(experiment: Experiment, store: Store) -> Path | None:
         old_sources = read_json(out / "sources.json", _restore_advice(out / "sources.json"))
         for section in ("runs", "evaluations"):
             sources[section].update({k: v for k, v in old_sources.get(section, {}).items() if k in absent})
-    if frame.empty and not out.exists():
-        return None  # nothing finished anywhere yet: no empty aggregates in results/
+    if not out.exists() and (frame.empty or experiment.runs and (frame["source"] == "reference").all()):
+        # Nothing of its own finished yet: no empty aggregates in results/, and none of the reference
+        # policies alone, whose stages another experiment with the same envs may have run.
+        return None
     out.mkdir(parents=True, exist_ok=True)
     _keep_media(experiment, store)
     atomic_write_text(out / "long.csv", frame.to_csv(index=False))

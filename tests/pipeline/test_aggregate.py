@@ -11,7 +11,7 @@ from tia.returns import mean_std
 from pipeline import dag
 from pipeline.aggregate import COLUMNS, final_returns, summary, write
 from pipeline.experiments import load
-from pipeline.jobs import TRAIN
+from pipeline.jobs import EVAL, TRAIN
 from pipeline.stats import iqm
 
 
@@ -38,6 +38,26 @@ def test_the_summary_takes_each_runs_final_evaluation_return_over_seeds():
     assert in_domain["iqm"] == pytest.approx(iqm([10.0, 20.0, 30.0, 60.0]))
     assert in_domain["iqm_ci_low"] <= in_domain["iqm"] <= in_domain["iqm_ci_high"]
     assert transfer["n"] == 1 and transfer["mean"] == 7.0
+
+
+def test_no_aggregate_holds_reference_policies_alone(store):
+    # mini_manyworld's reference stages are manyworld's too: running the miniature must not give the
+    # paper-size experiment an aggregate without a single run of its own.
+    experiment = load("manyworld", ["budget=smoke"])
+    references = [node for node in dag.build(experiment) if node.kind not in (TRAIN, EVAL)]
+    assert references and experiment.runs
+    for node in references:
+        store.eval_path(node.key).parent.mkdir(parents=True, exist_ok=True)
+        store.eval_path(node.key).write_text(json.dumps({"mean": 1.0, "returns": [1.0, 2.0]}))
+    assert write(experiment, store) is None
+    assert not store.experiment_dir(experiment.output_name).exists()
+    run_dir = store.run_dir(experiment.runs[0].key)
+    run_dir.mkdir(parents=True)
+    for name in ("DONE", "provenance.json"):
+        (run_dir / name).write_text("{}")
+    (run_dir / "metrics.jsonl").write_text(json.dumps({"env_step": 10, "eval/return": 5.0}) + "\n")
+    long = pd.read_csv(write(experiment, store))
+    assert set(long["source"]) == {"train", "reference"}
 
 
 def test_rows_kept_from_the_aggregates_take_their_stages_place(store):
