@@ -18,7 +18,9 @@ class InverseWorldModel(SingleModelWorldModel):
 
     ``inverse_target="original"`` predicts ``action[:, t]`` from (s_t, s_t+1), as the original code;
     by the storage convention that action led *into* o_t and is an input of s_t, so the head can
-    solve it from s_t alone. ``"corrected"`` predicts ``action[:, t+1]``, the action between them.
+    solve it from s_t alone. ``"corrected"`` predicts ``action[:, t+1]``, the action between them,
+    which is as much an input of s_t+1: with either target the inverse NLL reaches its bound
+    without the features encoding the frames (docs/manyworld_cpu.md).
     """
 
     def __init__(self, sizes: Sizes, agent: AgentConfig, method: InverseMethod, image_size: int,
