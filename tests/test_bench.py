@@ -55,3 +55,24 @@ def test_bench_measures_the_v2_methods_at_the_atari_size_and_skips_what_has_no_p
     assert "| 30,906,908 " in row and "| 0% " not in row.split("|")[8]  # the adversaries' share is measured
     [result] = json.loads(path.read_text())
     assert result["collect_env_steps_per_s"] > 0  # Atari collection with the paper-size TIA-V2 policy
+
+
+@pytest.mark.parametrize("flag, value, named", [("--methods", "dreamer,tai", "unknown method 'tai'"),
+                                                ("--sizes", "minecraft", "unknown size 'minecraft'"),
+                                                ("--sections", "updates", "unknown section 'updates'"),
+                                                ("--devices", "gpu", "unknown device 'gpu'"),
+                                                ("--batch", "50", "--batch '50' is not BxT")])
+def test_bad_arguments_are_refused_with_the_valid_choices_before_anything_is_measured(capsys, flag, value, named):
+    with pytest.raises(SystemExit) as exit_info:
+        main([flag, value])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and named in err and "measuring" not in err
+
+
+def test_cuda_asked_for_without_a_cuda_device_is_refused(capsys, monkeypatch):
+    import torch
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    with pytest.raises(SystemExit):
+        main(["--devices", "cpu,cuda"])
+    assert "torch sees no CUDA device" in capsys.readouterr().err

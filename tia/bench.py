@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing as mp
+import re
 import resource
 import sys
 import time
@@ -39,6 +40,8 @@ PRESETS = {"mini": {"experiment": "mini_manyworld", "size": "manyworld", "thread
 MATMUL_SIZE = 4096
 #: Sizes whose env collection is timed with the size's policy (DMC's envs: ``--sections envs``).
 COLLECTED_SIZES = ("manyworld", "atari")
+#: What the benchmark can print: the learner's update and collection table, DMC env throughput.
+SECTIONS = ("learner", "envs")
 
 
 def preset_overrides(name: str) -> list[str]:
@@ -303,29 +306,32 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env-steps", type=int, default=500,
                         help="agent steps of collection timed at the ManyWorld and Atari sizes")
     parser.add_argument("--json", default=None, help="also write the results to this file")
-    parser.add_argument("--sections", default="learner,envs", help="learner, envs (DMC env throughput)")
+    parser.add_argument("--sections", default=",".join(SECTIONS), help="learner, envs (DMC env throughput)")
     parser.add_argument("--env-agent-steps", type=int, default=300, help="timed steps per DMC env")
     args = parser.parse_args(argv)
-    methods, sizes = args.methods.split(","), args.sizes.split(",")
+    methods, sizes, sections = args.methods.split(","), args.sizes.split(","), args.sections.split(",")
+    devices = None if args.devices == "auto" else args.devices.split(",")
     from tia.config import METHODS, config_dir
 
-    for name, valid in (("method", tuple(METHODS)), ("size", tuple(SIZES))):
-        bad = [x for x in (methods if name == "method" else sizes) if x not in valid]
+    for name, given, valid in (("method", methods, tuple(METHODS)), ("size", sizes, tuple(SIZES)),
+                               ("section", sections, SECTIONS), ("device", devices or [], ("cpu", "cuda"))):
+        bad = [x for x in given if x not in valid]
         if bad:
             parser.error(f"unknown {name} '{bad[0]}'; valid choices: {', '.join(valid)}")
+    if args.batch and not re.fullmatch(r"\d+x\d+", args.batch.lower()):
+        parser.error(f"--batch '{args.batch}' is not BxT (batch x sequence length, e.g. 50x50)")
     batch = tuple(int(x) for x in args.batch.lower().split("x")) if args.batch else None
     overrides: list[str] = []
     if args.preset:
         preset = PRESETS[args.preset]
         sizes, batch, args.threads = [preset["size"]], None, preset["threads"]
         overrides = preset_overrides(args.preset)
-    if args.devices == "auto":
-        import torch
+    import torch
 
+    if devices is None:
         devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
-    else:
-        devices = args.devices.split(",")
-    sections = args.sections.split(",")
+    elif "cuda" in devices and not torch.cuda.is_available():
+        parser.error("device 'cuda' asked for, but torch sees no CUDA device here")
     results = []
     if "learner" in sections:
         for device in devices:
