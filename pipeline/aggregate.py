@@ -122,7 +122,8 @@ def write(experiment: Experiment, store: Store) -> Path | None:
     those stages: aggregating never drops a number that was computed."""
     frame, sources = collect(experiment, store)
     out = store.experiment_dir(experiment.output_name)
-    absent = {node.key for node in dag.build(experiment)} - set(frame["stage"])
+    nodes = dag.build(experiment)
+    absent = {node.key for node in nodes} - set(frame["stage"])
     previous = read(experiment, store)
     kept = previous[previous["stage"].isin(absent)]
     if not kept.empty:
@@ -130,7 +131,7 @@ def write(experiment: Experiment, store: Store) -> Path | None:
         # Rows in collect's order of stages, wherever each came from, so that the same numbers
         # always give the same file.
         rank = {key: i for i, key in enumerate([run.key for run in experiment.runs]
-                                               + [node.key for node in dag.build(experiment) if node.kind != TRAIN])}
+                                               + [node.key for node in nodes if node.kind != TRAIN])}
         frame = frame.sort_values("stage", key=lambda stages: stages.map(rank), kind="stable", ignore_index=True)
         old_sources = read_json(out / "sources.json", _restore_advice(out / "sources.json"))
         for section in ("runs", "evaluations"):
