@@ -318,9 +318,10 @@ def main(argv: list[str] | None = None) -> int:
         bad = [x for x in given if x not in valid]
         if bad:
             parser.error(f"unknown {name} '{bad[0]}'; valid choices: {', '.join(valid)}")
-    if args.batch and not re.fullmatch(r"\d+x\d+", args.batch.lower()):
+    shape = re.fullmatch(r"(\d+)x(\d+)", args.batch.lower()) if args.batch else None
+    if args.batch and not shape:
         parser.error(f"--batch '{args.batch}' is not BxT (batch x sequence length, e.g. 50x50)")
-    batch = tuple(int(x) for x in args.batch.lower().split("x")) if args.batch else None
+    batch = (int(shape[1]), int(shape[2])) if shape else None
     overrides: list[str] = []
     if args.preset:
         preset = PRESETS[args.preset]
