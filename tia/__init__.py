@@ -6,4 +6,5 @@ Public API (all the pipeline may use): ``tia.train.train``, ``tia.evaluate.evalu
 """
 
 #: Bump when a change alters the numbers a run produces; the pipeline keys cached runs on it.
+#: ``tests/test_learner_version.py`` fails when the numbers move while it stays.
 LEARNER_VERSION = "1"
