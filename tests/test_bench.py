@@ -60,7 +60,7 @@ def test_bench_measures_the_v2_methods_at_the_atari_size_and_skips_what_has_no_p
 @pytest.mark.parametrize("flag, value, named", [("--methods", "dreamer,tai", "unknown method 'tai'"),
                                                 ("--sizes", "minecraft", "unknown size 'minecraft'"),
                                                 ("--sections", "updates", "unknown section 'updates'"),
-                                                ("--devices", "gpu", "unknown device 'gpu'"),
+                                                ("--devices", "auto,gpu", "unknown device 'gpu'; valid choices: auto,"),
                                                 ("--batch", "50", "--batch '50' is not BxT")])
 def test_bad_arguments_are_refused_with_the_valid_choices_before_anything_is_measured(capsys, flag, value, named):
     with pytest.raises(SystemExit) as exit_info:

@@ -299,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="comma-separated: dreamer, tia, inverse (ManyWorld and DMC sizes), dreamerv2, tia_v2 "
                              "(Atari size); a method without a preset at a size is skipped there")
     parser.add_argument("--sizes", default="manyworld,dmc", help=f"comma-separated: {', '.join(SIZES)}")
-    parser.add_argument("--devices", default="auto", help="cpu, cuda, or auto (cpu, plus cuda if present)")
+    parser.add_argument("--devices", default="auto", help="comma-separated: cpu, cuda, auto (cpu, and cuda if present)")
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     parser.add_argument("--batch", default=None, help="BxT (default: the paper's 50x50)")
     parser.add_argument("--repeats", type=int, default=3, help="timed updates per configuration (median)")
@@ -310,11 +310,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env-agent-steps", type=int, default=300, help="timed steps per DMC env")
     args = parser.parse_args(argv)
     methods, sizes, sections = args.methods.split(","), args.sizes.split(","), args.sections.split(",")
-    devices = None if args.devices == "auto" else args.devices.split(",")
+    devices = args.devices.split(",")
     from tia.config import METHODS, config_dir
 
     for name, given, valid in (("method", methods, tuple(METHODS)), ("size", sizes, tuple(SIZES)),
-                               ("section", sections, SECTIONS), ("device", devices or [], ("cpu", "cuda"))):
+                               ("section", sections, SECTIONS), ("device", devices, ("auto", "cpu", "cuda"))):
         bad = [x for x in given if x not in valid]
         if bad:
             parser.error(f"unknown {name} '{bad[0]}'; valid choices: {', '.join(valid)}")
@@ -329,10 +329,10 @@ def main(argv: list[str] | None = None) -> int:
         overrides = preset_overrides(args.preset)
     import torch
 
-    if devices is None:
-        devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
-    elif "cuda" in devices and not torch.cuda.is_available():
+    if "cuda" in devices and not torch.cuda.is_available():
         parser.error("device 'cuda' asked for, but torch sees no CUDA device here")
+    if "auto" in devices:
+        devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
     results = []
     if "learner" in sections:
         for device in devices:
