@@ -3,12 +3,13 @@
 The pipeline keys a run on its config and ``tia.LEARNER_VERSION``, and reuses a stored run whose key
 matches. A change to the learner that alters what a run computes (another loss, another order of
 random draws) without a bump of the version would silently mix old runs into new tables. This test
-records three updates of every method on a fixed seed and batch (``learner_fingerprint.json``) and
-fails when they change while the version stays.
+records three updates of every method on a fixed seed and batch and the actions its policy then
+takes (``learner_fingerprint.json``), and fails when they change while the version stays.
 
-Float rounding is not the learner's numbers changing: one CPU and another, or 1 and 2 threads,
-differ by about 1e-6 relative here. Reordering a sum (1e-6 too) passes; drawing the noise in another
-order (TIA's joint filter of 74f3ab6: 54 of its 75 metrics moved by more than 1e-3) fails.
+Float rounding is not what it is after: 1 and 2 threads, which sum in other orders, differ by at
+most 3e-6 relative, and the tolerance (1e-3) leaves room for another CPU's kernels. Reordering a sum
+passes; drawing the noise in another order (TIA's joint filter of 74f3ab6: 54 of its 75 update
+metrics moved by more than 1e-3) fails.
 
 After a change that alters the numbers on purpose, bump ``LEARNER_VERSION`` and record anew:
 ``.venv/bin/python -m tests.test_learner_version``.
@@ -30,10 +31,12 @@ RECORD = Path(__file__).with_name("learner_fingerprint.json")
 METHODS = ("dreamer", "tia", "inverse", "dreamerv2", "tia_v2")
 RTOL = 1e-3
 UPDATES = 3
+ACTS = (True, True, False)  # collecting twice, then evaluating
 
 
 def fingerprint(method: str) -> dict[str, float]:
-    """The metrics of the first updates of a narrow agent on one random batch, from seed 0."""
+    """The metrics of the first updates of a narrow agent on one random batch, from seed 0, and its
+    actions on the next random frames."""
     v2 = method in ("dreamerv2", "tia_v2")
     overrides = ["env=atari", "model.width=0.125"] if v2 else ["model.width=0.25", "agent.imagine_starts=32"]
     channels, action_dim = (1, 18) if v2 else (3, 2)
@@ -46,8 +49,13 @@ def fingerprint(method: str) -> dict[str, float]:
     data = to_batch({"obs": rng.integers(0, 256, (batch, length, 32, 32, channels), dtype=np.uint8),
                      "action": action, "reward": rng.uniform(0, 1, (batch, length)).astype(np.float32),
                      "discount": np.ones((batch, length), np.float32)}, "cpu")
-    return {f"{update}/{name}": float(value)
-            for update in range(UPDATES) for name, value in agent.update(data).items()}
+    numbers = {f"{update}/{name}": float(value)
+               for update in range(UPDATES) for name, value in agent.update(data).items()}
+    state = agent.initial_policy_state()  # then the policy, which collects a run's data
+    for step, explore in enumerate(ACTS):
+        action, state = agent.act(rng.integers(0, 256, (32, 32, channels), dtype=np.uint8), state, explore)
+        numbers.update({f"act{step}/{i}": float(value) for i, value in enumerate(action)})
+    return numbers
 
 
 @pytest.mark.parametrize("method", METHODS)
