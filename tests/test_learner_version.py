@@ -8,7 +8,7 @@ takes (``learner_fingerprint.json``), and fails when they change while the versi
 
 Float rounding is not what it is after: 1 and 2 threads, which sum in other orders, differ by at
 most 3e-6 relative, and the tolerance (1e-3) leaves room for another CPU's kernels. Reordering a sum
-passes; drawing the noise in another order (TIA's joint filter of 74f3ab6: 54 of its 75 update
+passes; drawing the noise in another order (TIA's joint filter of 74f3ab6: 60 of its 75 update
 metrics moved by more than 1e-3) fails.
 
 After a change that alters the numbers on purpose, bump ``LEARNER_VERSION`` and record anew:
@@ -22,10 +22,10 @@ import numpy as np
 import pytest
 import torch
 
+from tests.agents.helpers import random_batch
 from tia import LEARNER_VERSION
 from tia.agents.agent import Agent
 from tia.config import load
-from tia.train import to_batch
 
 RECORD = Path(__file__).with_name("learner_fingerprint.json")
 METHODS = ("dreamer", "tia", "inverse", "dreamerv2", "tia_v2")
@@ -42,18 +42,13 @@ def fingerprint(method: str) -> dict[str, float]:
     channels, action_dim = (1, 18) if v2 else (3, 2)
     torch.manual_seed(0)
     agent = Agent(load([f"method={method}", *overrides]), (32, 32, channels), action_dim)
-    rng = np.random.default_rng(0)
-    batch, length = 3, 6
-    action = (np.eye(action_dim, dtype=np.float32)[rng.integers(action_dim, size=(batch, length))] if v2
-              else rng.uniform(-1, 1, (batch, length, action_dim)).astype(np.float32))
-    data = to_batch({"obs": rng.integers(0, 256, (batch, length, 32, 32, channels), dtype=np.uint8),
-                     "action": action, "reward": rng.uniform(0, 1, (batch, length)).astype(np.float32),
-                     "discount": np.ones((batch, length), np.float32)}, "cpu")
+    data = random_batch(action_dim=action_dim, channels=channels, one_hot=v2)
     numbers = {f"{update}/{name}": float(value)
                for update in range(UPDATES) for name, value in agent.update(data).items()}
+    frames = np.random.default_rng(1).integers(0, 256, (len(ACTS), 32, 32, channels), dtype=np.uint8)
     state = agent.initial_policy_state()  # then the policy, which collects a run's data
     for step, explore in enumerate(ACTS):
-        action, state = agent.act(rng.integers(0, 256, (32, 32, channels), dtype=np.uint8), state, explore)
+        action, state = agent.act(frames[step], state, explore)
         numbers.update({f"act{step}/{i}": float(value) for i, value in enumerate(action)})
     return numbers
 

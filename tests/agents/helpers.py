@@ -13,10 +13,14 @@ def small_agent(method: str, *overrides: str, action_dim: int = 2, seed: int = 0
     return Agent(config, (32, 32, 3), action_dim)
 
 
-def random_batch(batch: int = 3, length: int = 6, action_dim: int = 2, seed: int = 0):
+def random_batch(batch: int = 3, length: int = 6, action_dim: int = 2, seed: int = 0, channels: int = 3,
+                 one_hot: bool = False):
+    """Random 32x32 frames, actions (uniform in [-1, 1], or one-hot for the V2 methods) and rewards."""
     rng = np.random.default_rng(seed)
-    return to_batch({"obs": rng.integers(0, 256, (batch, length, 32, 32, 3), dtype=np.uint8),
-                     "action": rng.uniform(-1, 1, (batch, length, action_dim)).astype(np.float32),
+    obs = rng.integers(0, 256, (batch, length, 32, 32, channels), dtype=np.uint8)
+    action = (np.eye(action_dim, dtype=np.float32)[rng.integers(action_dim, size=(batch, length))] if one_hot
+              else rng.uniform(-1, 1, (batch, length, action_dim)).astype(np.float32))
+    return to_batch({"obs": obs, "action": action,
                      "reward": rng.uniform(0, 1, (batch, length)).astype(np.float32),
                      "discount": np.ones((batch, length), np.float32)}, "cpu")
 
