@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from tia import LEARNER_VERSION
+from tia import REFERENCE_VERSION, learner_version
 from tia.config import Config, first_difference, identity, to_dict
 from tia.rundir import has_checkpoint, is_done, read_metrics
 
@@ -22,6 +22,7 @@ class Node:
     deps: list[str]
     payload: Payload  # what the worker needs to run it (pipeline.jobs)
     slot: str  # the node's place in the experiment, stable across config changes
+    learner: str  # the version of the numbers it computes (its method's, or the reference policies')
 
     @property
     def kind(self) -> str:  # train | evaluate | reference
@@ -36,25 +37,27 @@ def build(experiment: Experiment) -> list[Node]:
     nodes: list[Node] = []
     references: dict[str, Node] = {}
     for run in experiment.runs:
+        learner = learner_version(run.config.method.name)
         nodes.append(Node(run.key, f"train {run.cell} seed={run.seed}", [], TrainPayload(run.config),
-                          f"train|{run.slot}"))
+                          f"train|{run.slot}", learner))
         for evaluation in experiment.evaluations:
             env = eval_env(run.config, evaluation)
             # The run's own seed builds the env (an in-domain evaluation plays the training videos);
             # the experiment's evaluation seed draws the episodes, the same for every run and policy.
             spec = {"run": run.key, "env": env, "episodes": evaluation.episodes,
                     "episode_seed": experiment.evaluation_seed, "env_seed": run.seed}
-            nodes.append(Node(digest({"evaluate": spec, "learner": LEARNER_VERSION}),
+            nodes.append(Node(digest({"evaluate": spec, "learner": learner}),
                               f"evaluate {run.cell} seed={run.seed} on {evaluation.name}", [run.key],
-                              EvalPayload(name=evaluation.name, **spec), f"eval|{evaluation.name}|{run.slot}"))
+                              EvalPayload(name=evaluation.name, **spec), f"eval|{evaluation.name}|{run.slot}", learner))
             for policy in experiment.references:
                 ref = {"policy": policy, "env": env, "episodes": evaluation.episodes,
                        "episode_seed": experiment.evaluation_seed, "env_seed": experiment.evaluation_seed}
-                key = digest({"reference": ref, "learner": LEARNER_VERSION})
+                key = digest({"reference": ref, "learner": REFERENCE_VERSION})
                 if key not in references:
                     references[key] = Node(key, f"{policy} policy on {evaluation.name} ({_env_title(env)})", [],
                                            ReferencePayload(name=evaluation.name, **ref),
-                                           f"reference|{policy}|{evaluation.name}|{_env_title(env)}")
+                                           f"reference|{policy}|{evaluation.name}|{_env_title(env)}",
+                                           REFERENCE_VERSION)
     return nodes + list(references.values())
 
 
@@ -96,8 +99,8 @@ def state(node: Node, store: Store, manifest: dict[str, Any]) -> tuple[str, str]
 
 
 def _why_changed(node: Node, previous: dict[str, Any]) -> str:
-    if previous.get("learner") != LEARNER_VERSION:
-        return f"learner changed ({previous.get('learner')} -> {LEARNER_VERSION})"
+    if previous.get("learner") != node.learner:
+        return f"learner changed ({previous.get('learner')} -> {node.learner})"
     if node.kind == TRAIN and "config" in previous:
         old, new = identity(previous["config"]), identity(node.payload.config)
         diff = first_difference(old, new)
@@ -111,7 +114,7 @@ def _why_changed(node: Node, previous: dict[str, Any]) -> str:
 
 
 def manifest_entry(node: Node) -> dict[str, Any]:
-    entry: dict[str, Any] = {"key": node.key, "kind": node.kind, "learner": LEARNER_VERSION}
+    entry: dict[str, Any] = {"key": node.key, "kind": node.kind, "learner": node.learner}
     if node.kind == TRAIN:
         entry["config"] = to_dict(node.payload.config)
     else:  # what the stage evaluates, so that a change can be named

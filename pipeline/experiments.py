@@ -45,7 +45,7 @@ from typing import Any
 
 import yaml
 
-from tia import LEARNER_VERSION, lambdas
+from tia import lambdas, learner_version
 from tia.config import Config, ConfigError, compose, config_dir, from_dict, identity, is_int, is_sweep
 from tia.envs.policies import SCRIPTED_POLICIES
 
@@ -225,8 +225,9 @@ def cell_overrides(cell: dict[str, Any]) -> list[str]:
 
 
 def run_key(config: Config) -> str:
-    """Identity of a training run: its resolved config without paths/execution keys, and the learner."""
-    return digest({"config": identity(config), "learner": LEARNER_VERSION})
+    """Identity of a training run: its resolved config without paths/execution keys, and the version of
+    its method's numbers."""
+    return digest({"config": identity(config), "learner": learner_version(config.method.name)})
 
 
 def labels(config: Config) -> dict[str, Any]:

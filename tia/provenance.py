@@ -26,11 +26,12 @@ def config_hash(config: Config) -> str:
     return hashlib.sha256(json.dumps(identity(config), sort_keys=True).encode()).hexdigest()
 
 
-def code_version() -> dict[str, Any]:
-    from tia import LEARNER_VERSION
+def code_version(method: str) -> dict[str, Any]:
+    """The version of ``method``'s numbers and the git commit (and whether tia/ or configs/ differ from it)."""
+    from tia import learner_version
 
     root = Path(__file__).resolve().parents[1]
-    version: dict[str, Any] = {"learner_version": LEARNER_VERSION}
+    version: dict[str, Any] = {"learner_version": learner_version(method)}
     try:
         version["git_commit"] = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
                                                text=True, check=True, timeout=10).stdout.strip()
@@ -69,8 +70,9 @@ class Provenance:
     def __init__(self, run_dir: Path, config: Config, parameters: dict[str, int], env_info: dict[str, Any]):
         self.path = run_dir / PROVENANCE
         previous = json.loads(self.path.read_text()) if self.path.exists() else {}
-        self.data = {**code_version(), "packages": package_versions(), "config_sha256": config_hash(config),
-                     "parameters": parameters, "env": env_info, "sessions": previous.get("sessions", [])}
+        self.data = {**code_version(config.method.name), "packages": package_versions(),
+                     "config_sha256": config_hash(config), "parameters": parameters, "env": env_info,
+                     "sessions": previous.get("sessions", [])}
 
     def start_session(self, env_steps: int, updates: int, device: str) -> None:
         self.data["sessions"].append({"start": _now(), "machine": machine(), "device": device,

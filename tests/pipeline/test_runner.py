@@ -51,7 +51,7 @@ def _train_node(key: str, cell: str = "a"):
     from tia.config import load
 
     config = load(["budget=smoke", f"seed={len(key)}", f"agent.horizon={10 if cell == 'a' else 11}"])
-    return Node(key, f"train {cell} {key}", [], TrainPayload(config), f"train|{key}")
+    return Node(key, f"train {cell} {key}", [], TrainPayload(config), f"train|{key}", "1")
 
 
 def test_eta_counts_the_stages_still_to_run_from_the_measured_ones(store):
@@ -63,7 +63,8 @@ def test_eta_counts_the_stages_still_to_run_from_the_measured_ones(store):
 
     first, second, third, fourth = (_train_node(k) for k in ("r", "rr", "rrr", "rrrr"))
     other = _train_node("x", cell="b")  # another cell: scaled by planned updates from the measured ones
-    evaluation = Node("e", "evaluate", ["r"], EvalPayload("r", "in_domain", {"time_limit": 250}, 4, 0, 0), "eval|a")
+    payload = EvalPayload("r", "in_domain", {"time_limit": 250}, 4, 0, 0)
+    evaluation = Node("e", "evaluate", ["r"], payload, "eval|a", "1")
     nodes = {n.key: n for n in (first, second, third, fourth, other, evaluation)}
     estimator = Estimator(nodes, store, capacity=2)
     assert estimator.remaining(set(), {"r": time.time()}) is None  # nothing measured yet: no guess
@@ -226,17 +227,17 @@ def test_a_composed_experiment_trains_a_shared_run_once_and_renders_every_member
     assert sessions(store, shared) == 1
 
 
-def test_learner_change_is_named(configs, store, monkeypatch):
+def test_a_learner_change_reruns_that_methods_stages_only_and_is_named(configs, store, monkeypatch):
+    import tia
+
     configs("tiny", {**TINY_EXPERIMENT, "cells": TINY_EXPERIMENT["cells"][:1], "references": []})
     runner.run(experiments.load("tiny"), store, DebugExecutor())
-    import pipeline.dag
-    import pipeline.experiments
-
-    monkeypatch.setattr(pipeline.experiments, "LEARNER_VERSION", "next")
-    monkeypatch.setattr(pipeline.dag, "LEARNER_VERSION", "next")
+    monkeypatch.setitem(tia.LEARNER_VERSIONS, "tia", "next")  # another method's numbers: the Dreamer run stays
+    assert {state for node, state, reason in runner.plan(experiments.load("tiny"), store)} == {"done"}
+    monkeypatch.setitem(tia.LEARNER_VERSIONS, "dreamer", "next")
     rows = runner.plan(experiments.load("tiny"), store)
-    assert {(state, reason) for node, state, reason in rows if node.kind == "train"} == {
-        ("to run", "learner changed (1 -> next)")}
+    assert {(node.kind, state, reason) for node, state, reason in rows} == {
+        ("train", "to run", "learner changed (1 -> next)"), ("evaluate", "to run", "learner changed (1 -> next)")}
 
 
 def test_a_failed_run_is_isolated_recorded_and_shown_as_missing_seeds(configs, store, capsys):
