@@ -11,6 +11,7 @@ import pytest
 import torch
 import yaml
 
+import tia
 from tests.conftest import TINY, tiny_config
 from tia.config import ConfigError, load
 from tia.rundir import RunDirError, read_metrics, training
@@ -22,7 +23,8 @@ def deterministic(lines):
     return [{k: v for k, v in line.items() if not k.startswith("time/")} for line in lines]
 
 
-def test_a_run_directory_holds_the_contract(tmp_path):
+def test_a_run_directory_holds_the_contract(tmp_path, monkeypatch):
+    monkeypatch.setitem(tia.LEARNER_VERSIONS, "tia", "tia's own")  # the provenance names the run's method's version
     run = tmp_path / "run"
     assert train(tiny_config("method=tia", "env.distractors=1"), run, progress=False)
     for name in ("config.yaml", "provenance.json", "metrics.jsonl", "DONE", "checkpoints/latest.pt"):
@@ -38,6 +40,7 @@ def test_a_run_directory_holds_the_contract(tmp_path):
         assert np.isfinite(losses[key]), key
     provenance = json.loads((run / "provenance.json").read_text())
     assert provenance["parameters"]["world_model"] > 0 and provenance["sessions"][-1]["finished"]
+    assert provenance["learner_version"] == "tia's own"
     done = json.loads((run / "DONE").read_text())
     assert done["env_steps"] == 750 and done["updates"] > 0
     recon = np.load(sorted((run / "media").glob("recon_*.npz"))[-1])
