@@ -21,6 +21,7 @@ from typing import Any
 
 import pandas as pd
 
+from tia import learner_version
 from tia.config import is_number
 from tia.returns import mean_std
 from tia.rundir import (DONE, MEDIA, PROVENANCE, RunDirError, atomic_write_bytes, atomic_write_json, atomic_write_text,
@@ -146,6 +147,22 @@ def write(experiment: Experiment, store: Store) -> Path | None:
     atomic_write_text(out / "summary.csv", summary(frame, len(experiment.seeds)).to_csv(index=False))
     atomic_write_json(out / "sources.json", sources)
     return out / "long.csv"
+
+
+def superseded(experiment: Experiment, store: Store) -> str | None:
+    """Why the stored aggregates are not the experiment's, when none of the runs they hold is one of
+    its runs and the store has none of its runs finished either (a fresh clone after a change of the
+    experiment's settings or of a learner version); None otherwise. Such aggregates are left as they
+    are and not drawn: aggregating anew would drop every number they hold and put none in its place."""
+    stored = read_sources(experiment, store).get("runs", {})
+    keys = {run.key for run in experiment.runs}
+    if not stored or keys & set(stored) or any(is_done(store.run_dir(key)) for key in keys):
+        return None
+    theirs = sorted({str(run.get("learner_version")) for run in stored.values()})
+    ours = sorted({learner_version(run.config.method.name) for run in experiment.runs})
+    if theirs != ours:
+        return f"of learner version {', '.join(theirs)}, and this checkout trains version {', '.join(ours)}"
+    return "of other settings than the experiment has now"
 
 
 def media(experiment: Experiment, store: Store, key: str) -> Path | None:

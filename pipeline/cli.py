@@ -182,6 +182,12 @@ def _render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str]
     from pipeline import aggregate
     from pipeline.renderers import RENDERERS, Context
 
+    superseded = aggregate.superseded(experiment, store)
+    if superseded is not None:
+        folder = store.experiment_dir(experiment.output_name)
+        return [], [f"{paper_id} ({RENDERERS[paper_id].title}): the results in {folder} are {superseded}; "
+                    f"kept as they are and not drawn; run: {experiment.command}"
+                    for paper_id in experiment.outputs], False
     aggregate.write(experiment, store)
     ctx = Context.of(experiment, store)
     written, missing = [], []
@@ -214,10 +220,12 @@ def cmd_figures(args: argparse.Namespace) -> int:
                 if (store.root / folder).is_dir() and folder not in parts:
                     parts[folder] = load(part.name, cli)
     check_writable(store.root, store.figures)
+    from pipeline import aggregate
+
     rendered = []
     for experiment in parts.values():
         written, missing, current = render(experiment, store)
-        rendered.append(report.Rendered(experiment, written))
+        rendered.append(report.Rendered(experiment, written, aggregate.superseded(experiment, store)))
         print(f"{experiment.output_name}: {'up to date' if current else 'wrote'} {len(written)} files under "
               f"{store.figure_dir(experiment.output_name)}")
         for line in missing:
@@ -231,7 +239,6 @@ def cmd_figures(args: argparse.Namespace) -> int:
                          [], 0, {})
     stamp = stamps.up_to_date(configs, store)
     if stamp is None:
-        from pipeline import aggregate
         from pipeline.renderers import Context
 
         written = []

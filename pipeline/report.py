@@ -36,6 +36,7 @@ class Rendered:
 
     experiment: Experiment
     files: list[Path]  # every file it wrote (or found up to date)
+    superseded: str | None = None  # why its stored results were not drawn (pipeline.aggregate.superseded)
 
     def has(self, paper_id: str) -> bool:
         return any(path.stem == paper_id for path in self.files)
@@ -134,6 +135,7 @@ def _section(paper_id: str, rendered: list[Rendered], store: Store) -> list[str]
     if missing:
         lines += ["Not yet run:" if len(missing) < len(listing) else "**Ours**: no data yet; not yet run:", ""]
         lines += [f"- `{r.experiment.output_name}`, budget `{r.experiment.budget}`: {_command(r.experiment)}"
+                  + (f"; its stored results are {r.superseded}: kept, not shown" if r.superseded else "")
                   for r in missing] + [""]
     if not listing:
         lines += ["**Ours**: no experiment produces it yet.", ""]

@@ -44,3 +44,14 @@ def test_the_committed_report_and_figures_rebuild_unchanged_from_a_fresh_clone(t
     assert main(["figures", "--results", str(tmp_path / "results"), "--figures", str(tmp_path / "paper_figs")]) == 0
     changed = [name for name in files if (tmp_path / name).read_bytes() != (REPO / name).read_bytes()]
     assert changed == []
+
+
+def test_an_experiment_whose_stored_results_were_not_drawn_says_why(store):
+    from pipeline.experiments import load
+    from pipeline.report import Rendered, _section
+
+    experiment = load("mini_manyworld", ["budget=smoke"])
+    why = "of learner version 1, and this checkout trains version 2"
+    lines = _section("table4", [Rendered(experiment, [], why)], store)
+    entry = next(line for line in lines if line.startswith(f"- `{experiment.output_name}`"))
+    assert entry.endswith(f"; its stored results are {why}: kept, not shown")

@@ -261,7 +261,7 @@ def test_a_failed_run_is_isolated_recorded_and_shown_as_missing_seeds(configs, s
     assert "error: FloatingPointError: non-finite" in capsys.readouterr().out
 
 
-def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs, store, tmp_path):
+def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs, store, tmp_path, monkeypatch):
     """A fresh clone has the committed aggregates but no runs: rendering keeps every number."""
     import shutil
 
@@ -281,12 +281,27 @@ def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs,
     assert missing == []  # the reconstruction figure too: the aggregates keep a copy of each cell's media
     for name in ("table4.json", "fig5.json", "fig5.png"):
         assert (clone.figure_dir("tiny") / name).read_bytes() == (store.figure_dir("tiny") / name).read_bytes()
-    # Stages the experiment no longer has (the runs of another seed) are no longer reported; the
-    # reference policies' evaluations do not depend on the seed of the runs and stay.
+    # Aggregates none of whose runs the experiment still has (another seed, another learner version),
+    # and nothing of its own to replace them: every number stays, and none is drawn as the experiment's.
+    committed = {path: path.read_bytes() for path in clone.experiment_dir("tiny").rglob("*") if path.is_file()}
     configs("tiny", {**spec, "seeds": [1]})
+    written, missing, _ = render(experiments.load("tiny"), clone)
+    assert written == [] and len(missing) == len(spec["outputs"])
+    assert all("are of other settings than the experiment has now; kept as they are" in line for line in missing)
+    import tia
+
+    configs("tiny", spec)
+    for method in ("dreamer", "tia"):
+        monkeypatch.setitem(tia.LEARNER_VERSIONS, method, "next")
+    written, missing, _ = render(experiments.load("tiny"), clone)
+    assert written == [] and "of learner version 1, and this checkout trains version next" in missing[0]
+    assert {path: path.read_bytes() for path in clone.experiment_dir("tiny").rglob("*") if path.is_file()} == committed
+    # Once a run of its own has finished, it replaces them: the table shows the experiment as it is now.
+    run = experiments.load("tiny").runs[0]
+    shutil.copytree(store.run_dir(experiment.runs[0].key), clone.run_dir(run.key))
     render(experiments.load("tiny"), clone)
-    assert set(pd.read_csv(clone.experiment_dir("tiny") / "long.csv")["source"]) == {"reference"}
-    assert list(clone.run_copies("tiny").iterdir()) == []
+    runs = set(pd.read_csv(clone.experiment_dir("tiny") / "long.csv")["run"].dropna())
+    assert runs == {run.key}
 
 
 def pipeline_command(store, *args):
