@@ -234,10 +234,11 @@ def test_a_learner_change_reruns_that_methods_stages_only_and_is_named(configs, 
     runner.run(experiments.load("tiny"), store, DebugExecutor())
     monkeypatch.setitem(tia.LEARNER_VERSIONS, "tia", "next")  # another method's numbers: the Dreamer run stays
     assert {state for node, state, reason in runner.plan(experiments.load("tiny"), store)} == {"done"}
+    reason = f"learner changed ({tia.LEARNER_VERSIONS['dreamer']} -> next)"
     monkeypatch.setitem(tia.LEARNER_VERSIONS, "dreamer", "next")
     rows = runner.plan(experiments.load("tiny"), store)
-    assert {(node.kind, state, reason) for node, state, reason in rows} == {
-        ("train", "to run", "learner changed (1 -> next)"), ("evaluate", "to run", "learner changed (1 -> next)")}
+    assert {(node.kind, state, why) for node, state, why in rows} == {("train", "to run", reason),
+                                                                       ("evaluate", "to run", reason)}
 
 
 def test_a_failed_run_is_isolated_recorded_and_shown_as_missing_seeds(configs, store, capsys):
@@ -291,10 +292,11 @@ def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs,
     import tia
 
     configs("tiny", spec)
+    version = tia.LEARNER_VERSIONS["dreamer"]
     for method in ("dreamer", "tia"):
         monkeypatch.setitem(tia.LEARNER_VERSIONS, method, "next")
     written, missing, _ = render(experiments.load("tiny"), clone)
-    assert written == [] and "of learner version 1, and this checkout trains version next" in missing[0]
+    assert written == [] and f"of learner version {version}, and this checkout trains version next" in missing[0]
     assert {path: path.read_bytes() for path in clone.experiment_dir("tiny").rglob("*") if path.is_file()} == committed
     # Once a run of its own has finished, it replaces them: the table shows the experiment as it is now.
     run = experiments.load("tiny").runs[0]
