@@ -2,7 +2,7 @@
 
     python -m pipeline list
     python -m pipeline run <experiment> [key=value ...] [--dry-run] [--executor local|slurm|debug]
-                                        [--jobs N] [--threads T] [--keep-going]
+                                        [--jobs N] [--threads T] [--keep-going] [--only-missing]
     python -m pipeline status <experiment>
     python -m pipeline figures [<experiment> ...]
 
@@ -128,7 +128,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not args.dry_run:
         check_outputs(experiment)
         check_writable(store.root, store.figures)
-    rows = runner.plan(experiment, store)
+    rows = runner.plan(experiment, store, args.only_missing)
     print(f"experiment {experiment.name}: {len(experiment.runs)} runs, {len(rows)} stages")
     print(runner.format_plan(rows))
     print(runner.format_outputs(experiment, rows))
@@ -138,7 +138,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     # `kill` stops the workers as Ctrl-C does (the runner ends them on the way out), where the default
     # action would end this process alone.
     signal.signal(signal.SIGTERM, signal.default_int_handler)
-    result = runner.run(experiment, store, executor, keep_going=args.keep_going, device=args.device)
+    result = runner.run(experiment, store, executor, keep_going=args.keep_going, device=args.device,
+                        only_missing=args.only_missing)
     for part in experiment.parts:
         render(part, store)
     for key, error in result["failed"].items():
@@ -282,6 +283,9 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--jobs", type=count(0), default=0, help="local: parallel jobs (default: cores / threads)")
     run.add_argument("--threads", type=count(0), default=0, help="local: torch threads per job (default 1)")
     run.add_argument("--keep-going", action="store_true", help="continue after a failed stage")
+    run.add_argument("--only-missing", action="store_true",
+                     help="run only the stages whose numbers results/<experiment> lacks (default: every stage "
+                          "this store has not done, the committed results' included)")
     run.add_argument("--device", default="auto", help="cpu, cuda, cuda:N or auto (CUDA when present; default)")
     for flag in SLURM_FLAGS:
         minimum = minimum_of(flag)

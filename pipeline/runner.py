@@ -17,6 +17,9 @@ from pipeline.jobs import Job
 from pipeline.progress import Progress
 from pipeline.store import Lock, Store
 
+#: The state of a node that --only-missing does not run: the experiment's aggregates hold its numbers.
+HELD = "held"
+
 
 def manifest_path(store: Store, experiment: Experiment):
     return store.experiment_dir(experiment.output_name) / "manifest.json"
@@ -36,16 +39,40 @@ def read_manifest(store: Store, experiment: Experiment) -> dict[str, Any]:
     return manifest if isinstance(manifest, dict) else {}
 
 
-def plan(experiment: Experiment, store: Store) -> list[tuple[Node, str, str]]:
+def plan(experiment: Experiment, store: Store, only_missing: bool = False) -> list[tuple[Node, str, str]]:
     """Every node with its state and, for those that would run, why; a node that several parts of a
-    composed experiment share is listed once, with the reason of the first part that has it."""
+    composed experiment share is listed once, with the reason of the first part that has it.
+    ``only_missing``: a node whose numbers the aggregates already hold is "held" (see :func:`held`)."""
     rows: dict[str, tuple[Node, str, str]] = {}
+    parts_of: dict[str, list[Experiment]] = {}
     for part in experiment.parts:
         manifest = read_manifest(store, part)
         for node in dag.build(part):
+            parts_of.setdefault(node.key, []).append(part)
             if node.key not in rows:
                 rows[node.key] = (node, *dag.state(node, store, manifest))
+    if only_missing:
+        for key in held(rows, parts_of, store):
+            part = parts_of[key][0]
+            rows[key] = (rows[key][0], HELD, f"its numbers are in {store.experiment_dir(part.output_name)}")
     return list(rows.values())
+
+
+def held(rows: dict[str, tuple[Node, str, str]], parts_of: dict[str, list[Experiment]], store: Store) -> set[str]:
+    """The nodes that would run whose rows the aggregates of every part that has them already hold
+    (``sources.json``: the committed results on a fresh clone), so that after a change to one method
+    only its runs are trained again. A held run that a stage still to run needs (a new evaluation
+    of it) is not held: that stage reads its checkpoint."""
+    from pipeline.aggregate import read_sources  # pandas, which only this path needs
+
+    stored: dict[str, set[str]] = {}
+    for part in {part.output_name: part for parts in parts_of.values() for part in parts}.values():
+        sources = read_sources(part, store)
+        stored[part.output_name] = set(sources.get("runs", {})) | set(sources.get("evaluations", {}))
+    keys = {key for key, (_, state, _) in rows.items()
+            if state == "to run" and all(key in stored[part.output_name] for part in parts_of[key])}
+    needed = {dep for key, (node, state, _) in rows.items() if state != "done" and key not in keys for dep in node.deps}
+    return keys - needed
 
 
 def format_plan(rows: list[tuple[Node, str, str]]) -> str:
@@ -63,7 +90,7 @@ def format_plan(rows: list[tuple[Node, str, str]]) -> str:
 def format_outputs(experiment: Experiment, rows: list[tuple[Node, str, str]]) -> str:
     """Per output: the experiment that defines it, its training runs and their env steps, in all and
     still to run (a run several outputs share counts for each of them)."""
-    to_run = {node.key for node, state, _ in rows if state != "done"}
+    to_run = {node.key for node, state, _ in rows if state not in ("done", HELD)}
     lines = [f"  {'output':<18} {'experiment':<32} {'runs':>5} {'to run':>7} {'env steps':>14} {'to run':>14}"]
     for part in experiment.parts:
         pending = [run for run in part.runs if run.key in to_run]
@@ -76,11 +103,12 @@ def format_outputs(experiment: Experiment, rows: list[tuple[Node, str, str]]) ->
 
 
 def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bool = False,
-        device: str = "auto") -> dict[str, Any]:
-    """Run every node not done; returns {"failed": {key: error}, "done": n}."""
-    rows = plan(experiment, store)
+        device: str = "auto", only_missing: bool = False) -> dict[str, Any]:
+    """Run every node not done (nor held, with ``only_missing``); returns {"failed": {key: error},
+    "done": n}."""
+    rows = plan(experiment, store, only_missing)
     nodes = {node.key: node for node, _, _ in rows}
-    done = {node.key for node, state, _ in rows if state == "done"}
+    done = {node.key for node, state, _ in rows if state in ("done", HELD)}
     failed: dict[str, str] = {}
     executor.bind(store)
     locks: dict[str, Lock] = {}
