@@ -306,6 +306,46 @@ def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs,
     assert runs == {run.key}
 
 
+def test_only_missing_trains_what_the_aggregates_lack_and_keeps_their_numbers(configs, store, tmp_path, monkeypatch):
+    """A fresh clone after a change to one method's learner version: --only-missing trains that
+    method's runs and keeps the other's committed numbers; without it, every stage runs."""
+    import shutil
+
+    import tia
+    from pipeline.cli import render
+    from pipeline.store import Store
+
+    configs("tiny", {**TINY_EXPERIMENT, "references": []})
+    runner.run(experiments.load("tiny"), store, DebugExecutor())
+    render(experiments.load("tiny"), store)
+    clone = Store.at(tmp_path / "clone", tmp_path / "clone_figs")
+    shutil.copytree(store.experiment_dir("tiny"), clone.experiment_dir("tiny"))
+    assert {state for _, state, _ in runner.plan(experiments.load("tiny"), clone)} == {"to run"}
+    assert {state for _, state, _ in runner.plan(experiments.load("tiny"), clone, only_missing=True)} == {"held"}
+
+    monkeypatch.setitem(tia.LEARNER_VERSIONS, "tia", "next")
+    experiment = experiments.load("tiny")
+    dreamer, new_tia = (next(r.key for r in experiment.runs if r.config.method.name == m) for m in ("dreamer", "tia"))
+    rows = runner.plan(experiment, clone, only_missing=True)
+    assert {(node.learner, state) for node, state, _ in rows} == {(tia.LEARNER_VERSIONS["dreamer"], "held"),
+                                                                   ("next", "to run")}
+    assert all(reason == f"its numbers are in {clone.experiment_dir('tiny')}" for _, state, reason in rows
+               if state == "held")
+    result = runner.run(experiment, clone, DebugExecutor(), only_missing=True)
+    assert result["failed"] == {} and result["done"] == len(rows)
+    assert is_done(clone.run_dir(new_tia)) and not clone.run_dir(dreamer).exists()
+    render(experiment, clone)
+    ours, theirs = (pd.read_csv(s.experiment_dir("tiny") / "long.csv") for s in (clone, store))
+    assert set(ours["run"].dropna()) == {dreamer, new_tia}
+    held_rows = ours[ours["run"] == dreamer].reset_index(drop=True)
+    pd.testing.assert_frame_equal(held_rows, theirs[theirs["run"] == dreamer].reset_index(drop=True))
+    # A new evaluation of a held run reads its checkpoint, which the clone lacks: that run trains again.
+    more = [*TINY_EXPERIMENT["evaluations"], {"name": "more", "episodes": 1, "env": {"distractors": 2}}]
+    configs("tiny", {**TINY_EXPERIMENT, "references": [], "evaluations": more})
+    states = {node.key: state for node, state, _ in runner.plan(experiments.load("tiny"), clone, only_missing=True)}
+    assert states[dreamer] == "to run" and states[new_tia] == "done"
+
+
 def pipeline_command(store, *args):
     return [sys.executable, "-m", "pipeline", "run", "tiny", "--results", str(store.root), "--figures",
             str(store.figures), *args]
