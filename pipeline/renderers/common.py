@@ -45,10 +45,17 @@ def pyplot():
 
 
 def origin(experiment: Experiment, sources: dict[str, Any]) -> str:
-    """Which experiment, budget, seeds and commit produced an output (the commits that trained its runs)."""
+    """Which experiment, budget, seeds and commit produced an output (the commits that trained its runs,
+    each with the methods it trained when there are several: after one method's learner version
+    moved, only its runs were trained again)."""
     if not experiment.runs:
         return "drawn from configs/ and the envs, no runs"
-    commits = sorted({(run.get("git_commit") or "unknown")[:7] for run in sources.get("runs", {}).values()})
+    methods = {run.key: run.config.method.name for run in experiment.runs}
+    trained: dict[str, set[str]] = {}
+    for key, run in sources.get("runs", {}).items():
+        trained.setdefault((run.get("git_commit") or "unknown")[:7], set()).add(methods.get(key, "?"))
+    commits = sorted(trained) if len(trained) < 2 else [
+        f"{commit} ({', '.join(sorted(policy_label(m) for m in trained[commit]))})" for commit in sorted(trained)]
     # A budget's width scale shrinks every model, the widths a figure's axis names included.
     scales = "".join(f"model widths x{scale:g}, " for scale in
                      sorted({run.config.model.width_scale for run in experiment.runs} - {1.0}))

@@ -120,6 +120,13 @@ def test_an_outputs_origin_names_the_width_scale_of_its_budget():
     assert "widths" not in origin(experiments.load("model_capacity"), sources)
 
 
+def test_an_outputs_origin_names_the_methods_each_commit_trained_when_there_are_several():
+    experiment = experiments.load("mini_manyworld")
+    key = {run.config.method.name: run.key for run in experiment.runs}
+    sources = {"runs": {key["dreamer"]: {"git_commit": "aaaaaaa1"}, key["tia"]: {"git_commit": "bbbbbbb2"}}}
+    assert origin(experiment, sources).endswith("commit aaaaaaa (Dreamer), bbbbbbb (TIA)")
+
+
 def test_tables_and_figures_name_methods_and_policies_as_their_registries_do(monkeypatch):
     from tia.config import METHODS, MethodEntry
 
