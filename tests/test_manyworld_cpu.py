@@ -43,8 +43,14 @@ def test_the_numbers_trace_back_to_one_run_of_the_configured_experiment():
     experiment = experiments.load("manyworld_cpu")
     runs = sources("manyworld_cpu")["runs"]
     assert set(runs) == {run.key for run in experiment.runs} and len(runs) == 35
-    commits = {run["git_commit"] for run in runs.values()}
-    assert len(commits) == 1 and f"commit {commits.pop()[:7]}" in table4()["caption"]
+    # One run of the pipeline per method at one commit, which the caption names (after TIA's learner
+    # version moved, `run --only-missing` trained TIA's runs again and kept the others').
+    method = {run.key: run.config.method.name for run in experiment.runs}
+    commits: dict[str, set[str]] = {}
+    for key, run in runs.items():
+        commits.setdefault(method[key], set()).add(run["git_commit"][:7])
+    assert all(len(commit) == 1 for commit in commits.values()), commits
+    assert all(commit in table4()["caption"] for commit in set.union(*commits.values()))
     assert {run["env_steps"] for run in runs.values()} == {run.config.budget.steps for run in experiment.runs}
     frame = pd.read_csv(RESULTS / "manyworld_cpu" / "long.csv")
     finals = frame[(frame["source"] == "eval") & (frame["metric"] == "return")]
