@@ -1,8 +1,8 @@
 description: >-
   The paper's Table 4 and the ManyWorld panels of Figs. 6 (with Dreamer-Inverse), 8 and 5 on one
-  2-core CPU, with runs long enough for TIA's latest take-offs to level off: the miniature's
-  settings at 35,000 env steps, 5 seeds per cell, 10-episode training-time evaluations. About
-  3.6 hours on a 2-core AMD EPYC.
+  2-core CPU, with runs long enough for TIA's latest take-offs: the miniature's settings at 35,000
+  env steps, 5 seeds per cell, 10-episode training-time evaluations. About 3.1 hours of training
+  on a 2-core AMD EPYC (367.6 CPU-job minutes, two jobs at a time), then the evaluations.
 outputs: [table4, fig6, fig8, fig5]
 budget: mini
 seeds: [0, 1, 2, 3, 4]
