@@ -292,11 +292,11 @@ def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs,
     import tia
 
     configs("tiny", spec)
-    version = tia.LEARNER_VERSIONS["dreamer"]
+    versions = ", ".join(sorted({tia.LEARNER_VERSIONS[method] for method in ("dreamer", "tia")}))
     for method in ("dreamer", "tia"):
         monkeypatch.setitem(tia.LEARNER_VERSIONS, method, "next")
     written, missing, _ = render(experiments.load("tiny"), clone)
-    assert written == [] and f"of learner version {version}, and this checkout trains version next" in missing[0]
+    assert written == [] and f"of learner version {versions}, and this checkout trains version next" in missing[0]
     assert {path: path.read_bytes() for path in clone.experiment_dir("tiny").rglob("*") if path.is_file()} == committed
     # Once a run of its own has finished, it replaces them: the table shows the experiment as it is now.
     run = experiments.load("tiny").runs[0]
