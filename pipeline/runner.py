@@ -19,6 +19,8 @@ from pipeline.store import Lock, Store
 
 #: The state of a node that --only-missing does not run: the experiment's aggregates hold its numbers.
 HELD = "held"
+#: The states whose stages a run neither starts nor counts as still to run.
+COUNTS_AS_DONE = ("done", HELD)
 
 
 def manifest_path(store: Store, experiment: Experiment):
@@ -90,7 +92,7 @@ def format_plan(rows: list[tuple[Node, str, str]]) -> str:
 def format_outputs(experiment: Experiment, rows: list[tuple[Node, str, str]]) -> str:
     """Per output: the experiment that defines it, its training runs and their env steps, in all and
     still to run (a run several outputs share counts for each of them)."""
-    to_run = {node.key for node, state, _ in rows if state not in ("done", HELD)}
+    to_run = {node.key for node, state, _ in rows if state not in COUNTS_AS_DONE}
     lines = [f"  {'output':<18} {'experiment':<32} {'runs':>5} {'to run':>7} {'env steps':>14} {'to run':>14}"]
     for part in experiment.parts:
         pending = [run for run in part.runs if run.key in to_run]
@@ -108,7 +110,7 @@ def run(experiment: Experiment, store: Store, executor: Executor, keep_going: bo
     "done": n}."""
     rows = plan(experiment, store, only_missing)
     nodes = {node.key: node for node, _, _ in rows}
-    done = {node.key for node, state, _ in rows if state in ("done", HELD)}
+    done = {node.key for node, state, _ in rows if state in COUNTS_AS_DONE}
     failed: dict[str, str] = {}
     executor.bind(store)
     locks: dict[str, Lock] = {}
