@@ -3,7 +3,7 @@
     python -m pipeline list
     python -m pipeline run <experiment> [key=value ...] [--dry-run] [--executor local|slurm|debug]
                                         [--jobs N] [--threads T] [--keep-going] [--only-missing]
-    python -m pipeline status <experiment>
+    python -m pipeline status <experiment> [--only-missing]
     python -m pipeline figures [<experiment> ...]
 
 Overrides: ``budget=<preset>``, ``seeds=[0,1]`` and ``evaluation_seed=<n>`` change the experiment;
@@ -152,7 +152,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_status(args: argparse.Namespace) -> int:
     store = _store(args)
     experiment = load(args.experiment, args.overrides)
-    rows = runner.plan(experiment, store)
+    rows = runner.plan(experiment, store, args.only_missing)
     counts: dict[str, int] = {}
     for node, state, reason in rows:
         counts[state] = counts.get(state, 0) + 1
@@ -271,11 +271,16 @@ def parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--results", default="results", help="results folder (default: results)")
     common.add_argument("--figures", default="paper_figs", help="figures folder (default: paper_figs)")
+    only_missing = argparse.ArgumentParser(add_help=False)
+    only_missing.add_argument("--only-missing", action="store_true",
+                              help="only the stages whose numbers results/<experiment> lacks: the others are "
+                                   "'held' (default: every stage this store has not done, the committed "
+                                   "results' included)")
     top = argparse.ArgumentParser(prog="python -m pipeline", description=__doc__,
                                   formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = top.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="experiments with their size", parents=[common])
-    run = sub.add_parser("run", help="run what an experiment still needs", parents=[common])
+    run = sub.add_parser("run", help="run what an experiment still needs", parents=[common, only_missing])
     run.add_argument("experiment")
     run.add_argument("overrides", nargs="*", help="key=value overrides")
     run.add_argument("--dry-run", action="store_true", help="print the DAG with states and reasons; touch nothing")
@@ -283,15 +288,13 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--jobs", type=count(0), default=0, help="local: parallel jobs (default: cores / threads)")
     run.add_argument("--threads", type=count(0), default=0, help="local: torch threads per job (default 1)")
     run.add_argument("--keep-going", action="store_true", help="continue after a failed stage")
-    run.add_argument("--only-missing", action="store_true",
-                     help="run only the stages whose numbers results/<experiment> lacks (default: every stage "
-                          "this store has not done, the committed results' included)")
     run.add_argument("--device", default="auto", help="cpu, cuda, cuda:N or auto (CUDA when present; default)")
     for flag in SLURM_FLAGS:
         minimum = minimum_of(flag)
         run.add_argument("--" + flag.name.replace("_", "-"), type=str if minimum is None else count(minimum),
                          default=None, help=f"slurm: per job (default {flag.default})")
-    status = sub.add_parser("status", help="done / running / failed / pending per stage", parents=[common])
+    status = sub.add_parser("status", help="done / running / failed / pending per stage",
+                            parents=[common, only_missing])
     status.add_argument("experiment")
     status.add_argument("overrides", nargs="*")
     figures = sub.add_parser("figures", help="render every table and figure that has data", parents=[common])

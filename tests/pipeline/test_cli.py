@@ -33,6 +33,28 @@ def test_commands_that_train_nothing_import_neither_torch_nor_the_plotting_stack
         assert imported_by(*command, env=env) == set(), command  # cached compositions: not even Hydra
 
 
+def test_status_only_missing_shows_the_stages_the_committed_results_hold_as_held(configs, store, tmp_path, capsys):
+    """On a fresh clone, status answers for --only-missing what run --only-missing would do."""
+    import shutil
+
+    from pipeline import experiments, runner
+    from pipeline.cli import render
+    from pipeline.executors import DebugExecutor
+    from pipeline.store import Store
+
+    configs("tiny", {**TINY_EXPERIMENT, "references": []})
+    runner.run(experiments.load("tiny"), store, DebugExecutor())
+    render(experiments.load("tiny"), store)
+    clone = Store.at(tmp_path / "clone", tmp_path / "clone_figs")
+    shutil.copytree(store.experiment_dir("tiny"), clone.experiment_dir("tiny"))
+    stages = len(runner.plan(experiments.load("tiny"), clone))
+    folders = ["--results", str(clone.root), "--figures", str(clone.figures)]
+    for flags, summary in (([], f"{stages} to run"), (["--only-missing"], f"{stages} held")):
+        capsys.readouterr()
+        assert main(["status", "tiny", *folders, *flags]) == 0
+        assert capsys.readouterr().out.splitlines()[-1].strip() == summary, flags
+
+
 @pytest.mark.parametrize("flag", ["-m", "--multirun", "--cfg"])
 def test_hydra_flags_are_refused_with_what_to_do(flag, capsys):
     with pytest.raises(SystemExit) as error:
