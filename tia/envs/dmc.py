@@ -19,10 +19,11 @@ that make software rendering fast; reference machine notes); the sky texture sta
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+from tia.envs import rendering
+
+rendering.configure()
 
 import gymnasium as gym
 import numpy as np

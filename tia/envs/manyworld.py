@@ -28,10 +28,11 @@ at the centre (about 80 with goal_range 0.2).
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+from tia.envs import rendering
+
+rendering.configure()
 
 import gymnasium as gym
 import mujoco
