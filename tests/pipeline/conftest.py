@@ -36,6 +36,17 @@ def store(tmp_path):
     return Store.at(tmp_path / "results", tmp_path / "paper_figs")
 
 
+def fresh_clone(store, folder: Path, experiment: str = "tiny"):
+    """The store a fresh clone of the repository has: the experiment's committed aggregates, no runs."""
+    import shutil
+
+    from pipeline.store import Store
+
+    clone = Store.at(folder / "clone", folder / "clone_figs")
+    shutil.copytree(store.experiment_dir(experiment), clone.experiment_dir(experiment))
+    return clone
+
+
 def alive(pid: int) -> bool:
     """Running, not a zombie that nobody has reaped yet (a container's init may never reap it)."""
     try:

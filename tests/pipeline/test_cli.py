@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from pipeline.cli import main
-from tests.pipeline.conftest import TINY_EXPERIMENT, alive, local_workers
+from tests.pipeline.conftest import TINY_EXPERIMENT, alive, fresh_clone, local_workers
 
 HEAVY = ("torch", "matplotlib", "scipy", "pandas", "dm_control", "hydra")
 
@@ -35,18 +35,14 @@ def test_commands_that_train_nothing_import_neither_torch_nor_the_plotting_stack
 
 def test_status_only_missing_shows_the_stages_the_committed_results_hold_as_held(configs, store, tmp_path, capsys):
     """On a fresh clone, status answers for --only-missing what run --only-missing would do."""
-    import shutil
-
     from pipeline import experiments, runner
     from pipeline.cli import render
     from pipeline.executors import DebugExecutor
-    from pipeline.store import Store
 
     configs("tiny", {**TINY_EXPERIMENT, "references": []})
     runner.run(experiments.load("tiny"), store, DebugExecutor())
     render(experiments.load("tiny"), store)
-    clone = Store.at(tmp_path / "clone", tmp_path / "clone_figs")
-    shutil.copytree(store.experiment_dir("tiny"), clone.experiment_dir("tiny"))
+    clone = fresh_clone(store, tmp_path)
     stages = len(runner.plan(experiments.load("tiny"), clone))
     folders = ["--results", str(clone.root), "--figures", str(clone.figures)]
     for flags, summary in (([], f"{stages} to run"), (["--only-missing"], f"{stages} held")):

@@ -12,7 +12,7 @@ import pytest
 from pipeline import experiments, runner
 from pipeline.cli import main
 from pipeline.executors import DebugExecutor
-from tests.pipeline.conftest import TINY_BUDGET, TINY_EXPERIMENT
+from tests.pipeline.conftest import TINY_BUDGET, TINY_EXPERIMENT, fresh_clone
 from tia.rundir import is_done
 
 
@@ -267,15 +267,13 @@ def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs,
     import shutil
 
     from pipeline.cli import render
-    from pipeline.store import Store
 
     spec = {**TINY_EXPERIMENT, "budgets": {"smoke": {"overrides": [*TINY_BUDGET, "budget.media_every=500"]}}}
     configs("tiny", spec)
     experiment = experiments.load("tiny")
     runner.run(experiment, store, DebugExecutor())
     assert render(experiment, store)[1] == []
-    clone = Store.at(tmp_path / "clone", tmp_path / "clone_figs")
-    shutil.copytree(store.experiment_dir("tiny"), clone.experiment_dir("tiny"))
+    clone = fresh_clone(store, tmp_path)
     _, missing, _ = render(experiment, clone)
     for name in ("long.csv", "summary.csv", "sources.json"):
         assert (clone.experiment_dir("tiny") / name).read_text() == (store.experiment_dir("tiny") / name).read_text()
@@ -309,17 +307,13 @@ def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs,
 def test_only_missing_trains_what_the_aggregates_lack_and_keeps_their_numbers(configs, store, tmp_path, monkeypatch):
     """A fresh clone after a change to one method's learner version: --only-missing trains that
     method's runs and keeps the other's committed numbers; without it, every stage runs."""
-    import shutil
-
     import tia
     from pipeline.cli import render
-    from pipeline.store import Store
 
     configs("tiny", {**TINY_EXPERIMENT, "references": []})
     runner.run(experiments.load("tiny"), store, DebugExecutor())
     render(experiments.load("tiny"), store)
-    clone = Store.at(tmp_path / "clone", tmp_path / "clone_figs")
-    shutil.copytree(store.experiment_dir("tiny"), clone.experiment_dir("tiny"))
+    clone = fresh_clone(store, tmp_path)
     assert {state for _, state, _ in runner.plan(experiments.load("tiny"), clone)} == {"to run"}
     assert {state for _, state, _ in runner.plan(experiments.load("tiny"), clone, only_missing=True)} == {"held"}
 
