@@ -314,8 +314,7 @@ def _expand(name: str, spec: dict[str, Any], cli: list[str]) -> Experiment:
         shared = [*groups, f"budget={budget}", *spec.get("overrides", [])]
         try:
             config = compose([*shared, *keys, *run_overrides])
-            table = lambdas.overrides(config) if config["method"]["name"] == "tia" else []
-            table = [o for o in table if o.split("=")[0] not in cell]
+            table = lambdas.overrides(config, cell) if config["method"]["name"] == "tia" else []
             overrides = [*shared, *table, *keys, *run_overrides]
             cell_config = compose(overrides) if table else config
             for seed in seeds:  # the seed is a plain top-level key: no need to compose again

@@ -12,6 +12,18 @@ def test_presets_compose_into_a_valid_config():
     assert load(["method=dreamer"]).model.cnn_depth == 28
 
 
+@pytest.mark.parametrize("overrides, lambdas", [
+    (["env.distractors=2"], (150.0, 2.0)),  # Table 2's ManyWorld, 2 Distractor
+    (["env=dmc", "env.task=walker_walk"], (20000.0, 0.25)),
+    (["env.distractors=1", "method.lambda_os=3"], (600.0, 3.0)),  # what the command line sets stays
+    (["env.distractors=1", "++method.lambda_radv=5"], (5.0, 2.0)),
+    (["env.distractors=0"], (20000.0, 1.5)),  # no entry: the method preset's values
+])
+def test_a_tia_run_gets_table_2s_lambdas_for_its_domain_unless_it_sets_them(overrides, lambdas):
+    method = load(["method=tia", *overrides]).method
+    assert (method.lambda_radv, method.lambda_os) == lambdas
+
+
 def test_round_trip_through_a_plain_mapping():
     config = load(["method=inverse", "budget=smoke"])
     assert from_dict(to_dict(config)) == config

@@ -733,5 +733,17 @@ def hydra_flags(args: list[str], command: str) -> tuple[list[str], bool]:
 
 
 def load(overrides: list[str] | tuple[str, ...] = ()) -> Config:
-    """Compose and validate in one go: what ``python -m tia.train <overrides>`` runs."""
-    return from_dict(compose(overrides))
+    """Compose and validate in one go: what ``python -m tia.train <overrides>`` runs.
+
+    TIA on a domain of the paper's Table 2 gets its lambdas (``configs/lambdas.yaml``) where the
+    overrides do not set them, as it does in an experiment: the method preset's values are the
+    original code's Cheetah Run defaults, wrong elsewhere.
+    """
+    from tia import lambdas  # tia.lambdas reads its table through this module
+
+    config = compose(overrides)
+    if config["method"]["name"] != "tia":
+        return from_dict(config)
+    explicit = {o.lstrip("+").split("=", 1)[0] for o in overrides}
+    table = lambdas.overrides(config, explicit, required=False)
+    return from_dict(compose([*overrides, *table]) if table else config)

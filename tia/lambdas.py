@@ -1,7 +1,9 @@
 """The paper's Table 2 (``configs/lambdas.yaml``): TIA's lambda_radv and lambda_os per domain.
 
-An experiment's TIA cell that sets no lambdas gets those of the first entry whose selectors (every
-key but the values and the label) all match the cell; Table 2 itself is rendered from the same file.
+A TIA config that sets no lambdas gets those of the first entry whose selectors (every key but the
+values and the label) all match it: an experiment's cell (where no entry is an error), and a run of
+``python -m tia.train`` (where no entry leaves the method preset's values). Table 2 itself is
+rendered from the same file.
 """
 
 from __future__ import annotations
@@ -9,7 +11,7 @@ from __future__ import annotations
 import copy
 import functools
 from pathlib import Path
-from typing import Any
+from typing import Any, Collection
 
 import yaml
 
@@ -42,12 +44,18 @@ def _matches(selector: dict[str, Any], config: dict[str, Any]) -> bool:
     return True
 
 
-def overrides(config: dict[str, Any]) -> list[str]:
-    """Hydra overrides setting the Table 2 values of a composed TIA config (a plain mapping)."""
+def overrides(config: dict[str, Any], explicit: Collection[str] = (), *, required: bool = True) -> list[str]:
+    """Hydra overrides setting the Table 2 values of a composed TIA config (a plain mapping), but for
+    the keys in ``explicit`` (such as ``method.lambda_os``: set by a cell or a command line).
+
+    Without a matching entry: an error if ``required``, else no overrides.
+    """
     for entry in table():
         selector = {k: v for k, v in entry.items() if k not in ("label", *VALUE_KEYS)}
         if _matches(selector, config):
-            return [f"method.{key}={entry[key]}" for key in VALUE_KEYS]
+            return [f"method.{key}={entry[key]}" for key in VALUE_KEYS if f"method.{key}" not in explicit]
+    if not required:
+        return []
     env = config["env"]
     raise ConfigError(f"no {'/'.join(VALUE_KEYS)} in configs/lambdas.yaml for TIA on {env['name']} "
                       f"({env.get('task', env.get('distractors'))}); add an entry or set them in the cell")

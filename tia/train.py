@@ -169,8 +169,10 @@ class Trainer:
         self.tensorboard = TensorBoardLog(run_dir, self.loop.env_steps, to_dict(config)) \
             if config.logger == "tensorboard" else None
         counts = self.agent.parameter_counts()
+        weights = [f"{f.name} {getattr(config.method, f.name):g}" for f in dataclasses.fields(config.method)
+                   if f.name.startswith("lambda_")]  # TIA's loss weights, which differ per domain
         print(f"{config.method.name} on {config.env.name}: parameters "
-              + ", ".join(f"{k} {v:,}" for k, v in counts.items()), file=sys.stderr)
+              + ", ".join([*(f"{k} {v:,}" for k, v in counts.items()), *weights]), file=sys.stderr)
         env_info = getattr(self.env.unwrapped, "provenance", dict)()
         self.provenance = Provenance(run_dir, config, counts, env_info)
         self.provenance.start_session(self.loop.env_steps, self.loop.updates, str(self.device))

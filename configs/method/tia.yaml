@@ -1,5 +1,6 @@
-# TIA. lambda_radv / lambda_os default to the paper's Cheetah Run values (the original tia.yaml);
-# experiments set the per-domain values of the paper's Table 2.
+# TIA. lambda_radv / lambda_os are the paper's Cheetah Run values (the original tia.yaml), kept where
+# configs/lambdas.yaml (the paper's Table 2) has no entry for the domain; where it has one, its values
+# replace these unless a cell or the command line sets them.
 name: tia
 lambda_radv: 20000.0
 lambda_os: 1.5
