@@ -1,11 +1,14 @@
+import dataclasses
 import json
 
+import numpy as np
 import pytest
 
 from tests.conftest import tiny_config
 from tia.config import ConfigError
 from tia.envs import make_env
-from tia.evaluate import evaluate, evaluate_policy, main
+from tia.evaluate import MEDIA_STEPS, evaluate, evaluate_policy, main
+from tia.rollout import EVALUATION_EPISODES, derive_seed
 from tia.train import train
 
 #: A DMC run on two of the eight embedded training videos, a few seconds long.
@@ -40,7 +43,8 @@ def test_meaningless_counts_and_seeds_fail_with_the_key(tmp_path, capsys):
     for args, message in ((["episodes=0"], "'episodes' must be a positive integer, got 0"),
                           (["episodes=ten"], "'episodes' must be an integer, got 'ten'"),
                           (["episode_seed=-1"], "'episode_seed' must be a non-negative integer, got -1"),
-                          (["seed=1"], "unknown option 'seed'; valid: run_dir, policy, env, episodes, episode_seed")):
+                          (["seed=1"], "unknown option 'seed'; valid: run_dir, policy, env, episodes, episode_seed"),
+                          (["media=1"], "media=<n> reconstructs with a run's world model; a scripted policy has none")):
         assert main(["policy=servo", "env=manyworld", *args]) == 2
         assert message in capsys.readouterr().err
     with pytest.raises(ConfigError, match="'episodes' must be a positive integer"):
@@ -67,3 +71,23 @@ def test_a_run_evaluates_from_the_command_line_into_its_evals_folder(tmp_path, c
     saved = json.loads(path.read_text())
     assert saved["env"]["distractors"] == 3 and saved["episodes"] == 2 and saved["env_seed"] == 0
     assert saved["episode_seed"] == 0
+
+
+def test_media_reconstructs_the_first_episodes_of_the_evaluation_env_beside_its_returns(tmp_path, capsys):
+    run = tmp_path / "run"
+    config = tiny_config("method=tia", "env.distractors=1")
+    train(config, run, progress=False)
+    assert main([f"run_dir={run}", "episodes=3", "env.distractors=3", "media=2"]) == 0
+    (path,) = (run / "evals").glob("manyworld-*.json")
+    assert path.with_suffix(".png").is_file()
+    panels = np.load(path.with_suffix(".npz"))
+    assert {"observation", "task", "distractor", "mask"} <= set(panels)
+    assert panels["task"].shape == (2, MEDIA_STEPS, 32, 32, 3)
+    # The panels show the transfer env's episodes, from their first frame on.
+    transfer = make_env(dataclasses.replace(config.env, distractors=3), seed=config.seed)
+    first, _ = transfer.reset(seed=derive_seed(0, EVALUATION_EPISODES, 1))
+    np.testing.assert_array_equal(panels["observation"][1, 0], first)
+    # Reconstructing after the episodes leaves their returns as they are.
+    assert json.loads(path.read_text())["returns"] == evaluate(run, {"distractors": 3}, episodes=3).returns
+    assert main([f"run_dir={run}", "episodes=2", "media=3"]) == 2
+    assert "'media' must be an integer in 0..episodes (2), got 3" in capsys.readouterr().err

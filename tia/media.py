@@ -1,9 +1,10 @@
-"""Reconstruction dumps for the rendering figures (paper Figs. 4, 5, 12).
+"""Reconstruction dumps for the rendering figures (paper Figs. 4, 5, 12) and for evaluations.
 
-``media/recon_<env step>.npz`` holds one uint8 array (B, T, H, W, 3) per panel: ``observation`` and,
-by method, ``reconstruction`` (Dreamer) or ``joint``, ``task``, ``distractor``, ``mask``,
-``distractor_only`` (TIA). ``recon_<env step>.png`` shows them: per sequence one row per panel,
-time left to right.
+A dump is an ``.npz`` with one uint8 array (B, T, H, W, 3) per panel: ``observation`` and, by
+method, ``reconstruction`` (Dreamer) or ``joint``, ``task``, ``distractor``, ``mask``,
+``distractor_only`` (TIA), and a ``.png`` of the same stem that shows them: per sequence one row
+per panel, time left to right. Training writes ``media/recon_<env step>``, ``tia.evaluate
+media=<n>`` writes ``evals/<evaluation>`` beside the evaluation's returns.
 """
 
 from __future__ import annotations
@@ -32,12 +33,16 @@ def contact_sheet(panels: dict[str, np.ndarray]) -> np.ndarray:
     return np.concatenate(rows, axis=0)
 
 
-def write_reconstructions(run_dir: Path, env_step: int, panels: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
-    """Write ``recon_<env step>.npz`` and ``.png``; returns the uint8 panels (B, T, H, W, 3)."""
+def training_dump(run_dir: Path, env_step: int) -> Path:
+    """The stem of a training run's dump at ``env_step``."""
+    return Path(run_dir) / MEDIA / f"recon_{env_step:08d}"
+
+
+def write_reconstructions(stem: Path, panels: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
+    """Write ``<stem>.npz`` and ``<stem>.png``; returns the uint8 panels (B, T, H, W, 3)."""
     from PIL import Image
 
     arrays = {name: to_uint8(name, images) for name, images in panels.items()}
-    stem = Path(run_dir) / MEDIA / f"recon_{env_step:08d}"
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
     atomic_write_bytes(stem.with_suffix(".npz"), buffer.getvalue())
