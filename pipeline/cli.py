@@ -18,7 +18,7 @@ import signal
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from tia.config import SWEEP_HINT, ConfigError, config_dir
 from tia.rundir import RunDirError, os_error_message
@@ -168,27 +168,35 @@ def cmd_status(args: argparse.Namespace) -> int:
     return 0
 
 
-def render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str], bool]:
+class Rendering(NamedTuple):
+    """What :func:`render` did for one experiment."""
+
+    written: list[Path]  # the tables and figures, written now or, when up to date, before
+    missing: list[str]  # per output that could not be drawn: why, and the command that would make its data
+    current: bool  # up to date: nothing was rendered
+    superseded: str | None  # why the stored results were kept and not drawn (pipeline.aggregate.superseded)
+
+
+def render(experiment: Experiment, store: Store) -> Rendering:
     """Aggregate and render every output of an experiment that has data, unless nothing they are
-    made from changed since the last time (:mod:`pipeline.stamps`). Returns the files written, the
-    outputs that lack data, and whether it was up to date."""
+    made from changed since the last time (:mod:`pipeline.stamps`)."""
     with store.render_lock(experiment.output_name).held(f"the tables and figures of {experiment.output_name}"):
         return _render(experiment, store)
 
 
-def _render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str], bool]:
+def _render(experiment: Experiment, store: Store) -> Rendering:
     stamp = stamps.up_to_date(experiment, store)
-    if stamp is not None:
-        return [Path(p) for p in stamp["outputs"]], list(stamp.get("missing", [])), True
+    if stamp is not None:  # rendered from the results as they are, so not superseded
+        return Rendering([Path(p) for p in stamp["outputs"]], list(stamp.get("missing", [])), True, None)
     from pipeline import aggregate
     from pipeline.renderers import RENDERERS, Context
 
     superseded = aggregate.superseded(experiment, store)
     if superseded is not None:
         folder = store.experiment_dir(experiment.output_name)
-        return [], [f"{paper_id} ({RENDERERS[paper_id].title}): the results in {folder} are {superseded}; "
-                    f"kept as they are and not drawn; run: {experiment.command}"
-                    for paper_id in experiment.outputs], False
+        return Rendering([], [f"{paper_id} ({RENDERERS[paper_id].title}): the results in {folder} are {superseded}; "
+                              f"kept as they are and not drawn; run: {experiment.command}"
+                              for paper_id in experiment.outputs], False, superseded)
     aggregate.write(experiment, store)
     ctx = Context.of(experiment, store)
     written, missing = [], []
@@ -200,7 +208,7 @@ def _render(experiment: Experiment, store: Store) -> tuple[list[Path], list[str]
             missing.append(f"{paper_id} ({renderer.title}): needs {renderer.needs}; "
                            f"run: {experiment.command}")
     stamps.record(experiment, store, written, missing)
-    return written, missing, False
+    return Rendering(written, missing, False, None)
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
@@ -221,18 +229,17 @@ def cmd_figures(args: argparse.Namespace) -> int:
                 if (store.root / folder).is_dir() and folder not in parts:
                     parts[folder] = load(part.name, cli)
     check_writable(store.root, store.figures)
-    from pipeline import aggregate
-
     rendered = []
     for experiment in parts.values():
-        written, missing, current = render(experiment, store)
-        rendered.append(report.Rendered(experiment, written, aggregate.superseded(experiment, store)))
-        print(f"{experiment.output_name}: {'up to date' if current else 'wrote'} {len(written)} files under "
-              f"{store.figure_dir(experiment.output_name)}")
-        for line in missing:
+        result = render(experiment, store)
+        rendered.append(report.Rendered(experiment, result.written, result.superseded))
+        print(f"{experiment.output_name}: {'up to date' if result.current else 'wrote'} {len(result.written)} "
+              f"files under {store.figure_dir(experiment.output_name)}")
+        for line in result.missing:
             print(f"  missing {line}")
     if args.experiments:
         return 0
+    from pipeline import aggregate
     from pipeline.renderers import RENDERERS
 
     # Table 2 and the random-policy pixel shares: drawn from configs/ and the envs alone, no runs.

@@ -274,7 +274,7 @@ def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs,
     runner.run(experiment, store, DebugExecutor())
     assert render(experiment, store)[1] == []
     clone = fresh_clone(store, tmp_path)
-    _, missing, _ = render(experiment, clone)
+    missing = render(experiment, clone).missing
     for name in ("long.csv", "summary.csv", "sources.json"):
         assert (clone.experiment_dir("tiny") / name).read_text() == (store.experiment_dir("tiny") / name).read_text()
     assert missing == []  # the reconstruction figure too: the aggregates keep a copy of each cell's media
@@ -284,16 +284,17 @@ def test_aggregates_outlive_the_raw_runs_while_their_stages_are_current(configs,
     # and nothing of its own to replace them: every number stays, and none is drawn as the experiment's.
     committed = {path: path.read_bytes() for path in clone.experiment_dir("tiny").rglob("*") if path.is_file()}
     configs("tiny", {**spec, "seeds": [1]})
-    written, missing, _ = render(experiments.load("tiny"), clone)
+    written, missing, _, superseded = render(experiments.load("tiny"), clone)
     assert written == [] and len(missing) == len(spec["outputs"])
-    assert all("are of other settings than the experiment has now; kept as they are" in line for line in missing)
+    assert superseded == "of other settings than the experiment has now"
+    assert all(f"are {superseded}; kept as they are" in line for line in missing)
     import tia
 
     configs("tiny", spec)
     versions = ", ".join(sorted({tia.LEARNER_VERSIONS[method] for method in ("dreamer", "tia")}))
     for method in ("dreamer", "tia"):
         monkeypatch.setitem(tia.LEARNER_VERSIONS, method, "next")
-    written, missing, _ = render(experiments.load("tiny"), clone)
+    written, missing, _, _ = render(experiments.load("tiny"), clone)
     assert written == [] and f"of learner version {versions}, and this checkout trains version next" in missing[0]
     assert {path: path.read_bytes() for path in clone.experiment_dir("tiny").rglob("*") if path.is_file()} == committed
     # Once a run of its own has finished, it replaces them: the table shows the experiment as it is now.
