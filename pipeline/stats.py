@@ -2,7 +2,9 @@
 
 (The mean and sample std of the tables are ``tia.returns.mean_std``, shared with ``tia.evaluate``.)
 
-* :func:`welch_t_test`: Welch's unequal-variance t-test between two methods (the appendix's t, p);
+* :func:`welch_t_test`: Welch's unequal-variance t-test between two methods (the appendix's t, p),
+  and :func:`welch_interval`: the difference of their means with its confidence interval, which
+  says how large a difference the seeds exclude where the test finds none;
 * :func:`iqm` and :func:`iqm_confidence_interval`: interquartile mean over runs, with a seeded
   stratified bootstrap (runs resampled within each task) percentile interval.
 """
@@ -15,16 +17,31 @@ from typing import Sequence
 import numpy as np
 
 
-def welch_t_test(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
-    """(t, two-sided p, Welch-Satterthwaite degrees of freedom) for mean(a) - mean(b)."""
+def _welch(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
+    """mean(a) - mean(b), its standard error, and the Welch-Satterthwaite degrees of freedom."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
-    t = (a.mean() - b.mean()) / math.sqrt(va + vb)
     dof = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
+    return float(a.mean() - b.mean()), math.sqrt(va + vb), float(dof)
+
+
+def welch_t_test(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
+    """(t, two-sided p, Welch-Satterthwaite degrees of freedom) for mean(a) - mean(b)."""
+    difference, error, dof = _welch(a, b)
+    t = difference / error
     from scipy import stats as scipy_stats  # imported when used: it takes about a second
 
     p = 2 * scipy_stats.t.sf(abs(t), dof)
-    return float(t), float(p), float(dof)
+    return float(t), float(p), dof
+
+
+def welch_interval(a: Sequence[float], b: Sequence[float], confidence: float = 0.95) -> tuple[float, float, float]:
+    """mean(a) - mean(b) and its two-sided ``confidence`` interval (the interval of Welch's test)."""
+    difference, error, dof = _welch(a, b)
+    from scipy import stats as scipy_stats
+
+    half = float(scipy_stats.t.ppf(0.5 + confidence / 2, dof)) * error
+    return difference, difference - half, difference + half
 
 
 def iqm(values: Sequence[float]) -> float:

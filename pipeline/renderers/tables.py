@@ -18,7 +18,7 @@ from pipeline.aggregate import final_returns
 from pipeline.renderers import Context, register
 from pipeline.renderers.claims import FAILS, HOLDS, NO_DATA, Finding, claim, compare
 from pipeline.renderers.common import first_evaluation, first_evaluation_returns, origin, panel_key, policy_label
-from pipeline.stats import iqm_confidence_interval, welch_t_test
+from pipeline.stats import iqm_confidence_interval, welch_interval, welch_t_test
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -67,6 +67,14 @@ def _welch_cell(tia: list[float], dreamer: list[float]) -> str:
         return "-" if not tia or not dreamer else f"- ({len(tia)}/{len(dreamer)} seeds)"
     t, p, _ = welch_t_test(tia, dreamer)
     return f"t = {t:.2f}, p = {p:.3f}"
+
+
+def _difference_cell(tia: list[float], dreamer: list[float], paper: tuple | None, paper_dreamer: tuple | None) -> str:
+    if len(tia) < 2 or len(dreamer) < 2:
+        return "-"
+    difference, low, high = welch_interval(tia, dreamer)
+    cell = f"{difference:.1f} [{low:.1f}, {high:.1f}]"
+    return cell + (f" [paper {paper[0] - paper_dreamer[0]:.1f}]" if paper and paper_dreamer else "")
 
 
 def _has_evals(ctx: Context) -> bool:
@@ -175,6 +183,14 @@ def transfer_table(ctx: Context, paper_id: str, column_keys: tuple[str, ...], gr
                         + [_welch_cell(returns(c, group, evaluation.name)["value"].tolist(),
                                        returns(paired[c], group, evaluation.name)["value"].tolist())
                            if c in paired else "-" for c in columns])
+        for evaluation in experiment.evaluations if paired else ():
+            label = EVAL_NAMES.get(evaluation.name, evaluation.name).lower()
+            rows.append([f"{prefix}TIA - Dreamer [95 % CI], {label}"]
+                        + [_difference_cell(returns(c, group, evaluation.name)["value"].tolist(),
+                                            returns(paired[c], group, evaluation.name)["value"].tolist(),
+                                            paper.get((*c, group, evaluation.name)),
+                                            paper.get((*paired[c], group, evaluation.name)))
+                           if c in paired else "-" for c in columns])
         for policy in experiment.references:
             for evaluation in experiment.evaluations:
                 row = [f"{policy_label(policy)}, {EVAL_NAMES.get(evaluation.name, evaluation.name).lower()}"
@@ -199,7 +215,9 @@ def transfer_table(ctx: Context, paper_id: str, column_keys: tuple[str, ...], gr
                f"{', '.join(f'{e.episodes} {e.name}' for e in experiment.evaluations)} episodes "
                f"(references: mean ± sample std over episodes); [paper] = the paper's value; IQM: interquartile "
                f"mean over seeds with its 95 % bootstrap percentile interval (2,000 resamples of the seeds)"
-               + ("; Welch's t-test: two-sided, TIA against Dreamer trained in the same condition" if paired else "")
+               + ("; Welch's t-test: two-sided, TIA against Dreamer trained in the same condition; TIA - Dreamer: "
+                  "the difference of their means with its 95 % confidence interval (Welch's), [paper] the paper's "
+                  "difference" if paired else "")
                + f". {_budget_caption(ctx)}"
                + (f"; per column: {'; '.join(settings)}" if settings else "") + ".")
     return write_table(ctx, paper_id, header, rows, caption, provenance)

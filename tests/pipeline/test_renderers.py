@@ -9,7 +9,7 @@ from pipeline.experiments import Evaluation, Experiment, Run
 from pipeline.renderers import RENDERERS, Context
 from pipeline.renderers.common import origin
 from pipeline.renderers.curves import last_fifth_move
-from pipeline.stats import iqm_confidence_interval, welch_t_test
+from pipeline.stats import iqm_confidence_interval, welch_interval, welch_t_test
 from tia.config import load
 
 
@@ -59,6 +59,11 @@ def test_table4_gives_each_cells_iqm_and_each_tia_column_welchs_test_against_its
     t, p, _ = welch_t_test(cells[("tia", 1)], cells[("dreamer", 1)])
     assert by_label["Welch's t-test, TIA vs Dreamer, in-domain"] == [
         "-", f"t = {t:.2f}, p = {p:.3f}", "-", "- (1/3 seeds)", "-"]  # TIA, 2 has one seed: no statistic
+    difference, low, high = welch_interval(cells[("tia", 1)], cells[("dreamer", 1)])
+    assert difference == 40.0 and low < 40.0 < high
+    paper = "[paper 3.2]"  # the paper's TIA, 1 (246.1) - Dreamer, 1 (242.9), results/paper_reference.yaml
+    assert by_label["TIA - Dreamer [95 % CI], in-domain"] == ["-", f"40.0 [{low:.1f}, {high:.1f}] {paper}", "-", "-",
+                                                              "-"]
 
 
 def curves(cells: dict[tuple[str, str, int], list[float]]) -> pd.DataFrame:

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.stats import iqm, iqm_confidence_interval, welch_t_test
+from pipeline.stats import iqm, iqm_confidence_interval, welch_interval, welch_t_test
 from tia.returns import mean_std
 
 
@@ -25,6 +25,15 @@ def test_welch_t_test_by_hand():
 
     assert p == pytest.approx(stats.ttest_ind(a, b, equal_var=False).pvalue)
     assert 0 < p < 0.01
+
+
+def test_welch_interval_by_hand():
+    # means 2 and 5, variances 1 and 1: standard error sqrt(2/3), 4 degrees of freedom (t 2.7764 at 97.5 %)
+    difference, low, high = welch_interval([1.0, 2.0, 3.0], [4.0, 5.0, 6.0])
+    assert difference == -3.0
+    assert (low, high) == pytest.approx((-3 - 2.776445 * math.sqrt(2 / 3), -3 + 2.776445 * math.sqrt(2 / 3)))
+    _, low90, high90 = welch_interval([1.0, 2.0, 3.0], [4.0, 5.0, 6.0], confidence=0.9)
+    assert low < low90 < high90 < high
 
 
 def test_interquartile_mean_by_hand():
