@@ -99,7 +99,7 @@ class Agent(nn.Module):
         return PolicyState(self.world_model.task.rssm.initial(1, device),
                            torch.zeros(1, self.action_dim, device=device))
 
-    @torch.no_grad()
+    @torch.inference_mode()  # as no_grad, without view and version tracking: less overhead on the ~50 small ops
     def act(self, obs: np.ndarray, state: PolicyState, explore: bool) -> tuple[np.ndarray, PolicyState]:
         """One action for one observation (H, W, C) uint8, exploring (collection) or not (evaluation),
         as the behaviour learner's ``policy_action`` picks it."""
