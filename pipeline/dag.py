@@ -7,7 +7,7 @@ import dataclasses
 from typing import Any
 
 from tia import REFERENCE_VERSION, learner_version
-from tia.config import Config, first_difference, identity, to_dict
+from tia.config import Config, first_difference, identity, to_dict, without_neutral_defaults
 from tia.rundir import has_checkpoint, is_done, read_metrics
 
 from pipeline.experiments import Evaluation, Experiment, digest
@@ -30,7 +30,7 @@ class Node:
 
 
 def eval_env(run_config: Config, evaluation: Evaluation) -> dict[str, Any]:
-    return {**to_dict(run_config)["env"], **evaluation.env}
+    return {**without_neutral_defaults("env", to_dict(run_config)["env"]), **evaluation.env}
 
 
 def build(experiment: Experiment) -> list[Node]:

@@ -37,7 +37,8 @@ def test_identity_ignores_where_and_how_a_run_executes():
 
 
 @pytest.mark.parametrize("section, key, changed", [("method", "lambda_os_warmup", 1000),
-                                                  ("model", "width_scale", 0.25)])
+                                                  ("model", "width_scale", 0.25),
+                                                  ("env", "distractor_colours", "[yellow,green,black]")])
 def test_a_key_at_its_neutral_default_leaves_the_identity_of_older_runs_unchanged(section, key, changed):
     tia = ["method=tia", "model=manyworld_tia"]
     older = to_dict(load(tia))
@@ -64,6 +65,11 @@ def test_a_key_at_its_neutral_default_leaves_the_identity_of_older_runs_unchange
     (["method=tia", "model=manyworld_tia", "method.lambda_os_warmup=-5"],
      "'method.lambda_os_warmup' must be 0 (none) or positive, got -5"),
     (["model.width_scale=0"], "'model.width_scale' must be positive, got 0"),
+    (["env.distractor_colours=[yellow,red]"],
+     "invalid value 'red' for 'env.distractor_colours[1]'; valid choices: yellow, green, purple, black"),
+    (["env.distractor_colours=green"], "'env.distractor_colours' must be a list, got 'green'"),
+    (["env.distractors=3", "env.distractor_colours=[yellow]"],
+     "'env.distractor_colours' names 1 colours for 3 distractors; give one per block (from yellow, green, purple"),
 ])
 def test_bad_input_names_the_key_and_the_valid_choices(overrides, message):
     with pytest.raises(ConfigError) as error:

@@ -27,6 +27,10 @@ class ConfigError(ValueError):
 
 
 # ---- environments --------------------------------------------------------------------------------
+DistractorColour = Literal["yellow", "green", "purple", "black"]  # tia.envs.manyworld.PALETTE has their RGBA
+DISTRACTOR_COLOURS = ("yellow", "green", "purple")  # ManyWorld's distractor blocks 1, 2, 3 by default
+
+
 @dataclass(kw_only=True)
 class ManyWorldConfig:
     """ManyWorld (ours, see :mod:`tia.envs.manyworld`): 32x32x3, a target block, a goal, distractors."""
@@ -37,6 +41,9 @@ class ManyWorldConfig:
     time_limit: int  # env steps per episode
     action_repeat: int  # env steps per agent decision (rewards summed)
     goal_range: float  # the goal is placed uniformly in [-goal_range, goal_range]^2 metres (0: always centred)
+    # the colours of distractor blocks 1, 2, ... (the first ``distractors`` are in the scene); the
+    # default is the paper's, with the transfer env's third block purple
+    distractor_colours: list[DistractorColour] = dataclasses.field(default_factory=lambda: list(DISTRACTOR_COLOURS))
 
 
 @dataclass(kw_only=True)
@@ -336,7 +343,8 @@ EXECUTION_KEYS = ("run_dir", "device", "threads", "logger", "cuda")
 #: Keys added after runs had been made, at the default that computes what those runs computed, bit
 #: for bit: at that default a key stays out of a run's identity, so that the runs keep their keys
 #: (and resume) and their committed results stay current.
-NEUTRAL_DEFAULTS = {("method", "lambda_os_warmup"): 0, ("model", "width_scale"): 1.0}
+NEUTRAL_DEFAULTS = {("method", "lambda_os_warmup"): 0, ("model", "width_scale"): 1.0,
+                    ("env", "distractor_colours"): list(DISTRACTOR_COLOURS)}
 TAGGED_UNIONS = {"method": {name: entry.config for name, entry in METHODS.items()},
                  "env": {name: entry.config for name, entry in ENVS.items()}}
 
@@ -349,6 +357,11 @@ def _check_value(value: Any, annotation: Any, key: str) -> Any:
         if value not in choices:
             raise ConfigError(f"invalid value {value!r} for '{key}'; valid choices: {', '.join(map(str, choices))}")
         return value
+    if origin is list:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"'{key}' must be a list, got {value!r}")
+        (item,) = typing.get_args(annotation)
+        return [_check_value(v, item, f"{key}[{i}]") for i, v in enumerate(value)]
     if origin in (Union, types.UnionType):
         arms = typing.get_args(annotation)
         if value is None and type(None) in arms:
@@ -516,11 +529,15 @@ def identity(config: Config | dict[str, Any]) -> dict[str, Any]:
     """The part of a config that determines a run's results (no paths, no execution settings). A
     plain mapping is taken as it is, unvalidated (a config.yaml written by an older learner)."""
     values = to_dict(config) if isinstance(config, Config) else config
-    out = {key: value for key, value in values.items() if key not in EXECUTION_KEYS}
-    for (section, key), default in NEUTRAL_DEFAULTS.items():
-        if isinstance(out.get(section), dict) and out[section].get(key, default) == default:
-            out[section] = {k: v for k, v in out[section].items() if k != key}
-    return out
+    return {key: without_neutral_defaults(key, value) if isinstance(value, dict) else value
+            for key, value in values.items() if key not in EXECUTION_KEYS}
+
+
+def without_neutral_defaults(section: str, values: dict[str, Any]) -> dict[str, Any]:
+    """A config section without the keys that sit at their neutral default (``NEUTRAL_DEFAULTS``): what
+    hashes a run or an evaluation, so that a key added later leaves the earlier ones' hashes alone."""
+    return {key: value for key, value in values.items()
+            if (section, key) not in NEUTRAL_DEFAULTS or value != NEUTRAL_DEFAULTS[section, key]}
 
 
 def first_difference(a: Any, b: Any, prefix: str = "") -> tuple[str, Any, Any] | None:

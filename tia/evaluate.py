@@ -35,7 +35,7 @@ import torch
 
 from tia.agents.agent import Agent
 from tia.config import (Config, ConfigError, EnvConfig, env_from_dict, env_preset, from_dict, hydra_flags, is_int,
-                        parse_command_options, to_dict)
+                        parse_command_options, to_dict, without_neutral_defaults)
 from tia.envs import make_env
 from tia.envs.policies import SCRIPTED_POLICIES, Policy
 from tia.media import write_reconstructions
@@ -135,8 +135,8 @@ def evaluate_policy(policy: str, env: EnvConfig, episodes: int = 10, episode_see
 
 def eval_file(run_dir: str | Path, env: EnvConfig, episodes: int, episode_seed: int, env_seed: int) -> Path:
     """Where an evaluation of a run is stored: named by env and a hash of what determines it."""
-    key = json.dumps({"env": dataclasses.asdict(env), "episodes": episodes, "episode_seed": episode_seed,
-                      "env_seed": env_seed}, sort_keys=True)
+    key = json.dumps({"env": without_neutral_defaults("env", dataclasses.asdict(env)), "episodes": episodes,
+                      "episode_seed": episode_seed, "env_seed": env_seed}, sort_keys=True)
     return Path(run_dir) / EVALS / f"{env.name}-{hashlib.sha256(key.encode()).hexdigest()[:12]}.json"
 
 

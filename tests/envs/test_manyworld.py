@@ -2,9 +2,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from tia.config import ManyWorldConfig
+import typing
+
+from tia.config import DistractorColour, ManyWorldConfig
 from tia.envs import make_env
-from tia.envs.manyworld import ManyWorldEnv
+from tia.envs.manyworld import PALETTE, ManyWorldEnv
 from tia.envs.policies import RandomPolicy, ServoPolicy
 from tia.rollout import episode_return, run_episode
 
@@ -78,9 +80,25 @@ def test_servo_policy_scores_far_above_random():
     assert np.mean(servo) > 2 * np.mean(random)
 
 
+def test_distractor_colours_recolour_the_blocks_and_change_nothing_else():
+    assert tuple(PALETTE) == typing.get_args(DistractorColour)  # every colour a config may name can be drawn
+    actions = np.random.default_rng(0).uniform(-1, 1, (30, 2))
+    purple, moves = rollout_frames(ManyWorldEnv(distractors=3), 5, actions)
+    black, same_moves = rollout_frames(ManyWorldEnv(distractors=3, distractor_colours=["yellow", "green", "black"]),
+                                       5, actions)
+    np.testing.assert_array_equal(moves, same_moves)
+    changed = np.any(purple != black, axis=-1)  # (T, H, W): the pixels of the third block
+    assert changed.any(axis=(1, 2)).mean() > 0.5
+    # Drawn black (tinted under the translucent goal) where the default draws purple, blue-heavy.
+    assert np.all(black[changed].sum(-1, dtype=int) < purple[changed].sum(-1, dtype=int))
+    assert np.median(black[changed].max(-1)) < 40 and np.median(purple[changed][:, 2]) > 150
+
+
 def test_invalid_distractor_count():
     with pytest.raises(ValueError, match="distractors must be in 0..3"):
         ManyWorldEnv(distractors=4)
+    with pytest.raises(ValueError, match="need a colour per distractor from yellow, green, purple, black"):
+        ManyWorldEnv(distractors=2, distractor_colours=["green", "white"])
 
 
 def test_goal_is_centred_by_default_and_drawn_with_a_goal_range():

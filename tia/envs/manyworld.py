@@ -13,9 +13,10 @@ Scene (MuJoCo, seen straight down by an orthographic camera that spans the 0.6 m
   0.1 s; one env step is 0.05 s (5 physics steps of 10 ms), so the block moves up to 5 cm per step.
 * goal: red sphere of radius 5.5 cm, alpha 0.8, drawn above everything. It sits at the centre, or,
   with ``goal_range`` > 0, uniformly in [-goal_range, goal_range]^2 at every reset.
-* distractors (0 to 3): yellow, green and purple blocks of the same size, drawn *above* the target
-  block so they hide it when they overlap. Each chases a random waypoint at its own speed with its own
-  random generator, seeded at reset from the reset seed: their motion never depends on the action.
+* distractors (0 to 3): yellow, green and purple blocks of the same size (``distractor_colours``
+  picks others from ``PALETTE``), drawn *above* the target block so they hide it when they overlap.
+  Each chases a random waypoint at its own speed with its own random generator, seeded at reset from
+  the reset seed: their motion never depends on the action.
 * blocks start uniformly in [-0.2, 0.2]^2 m.
 
 Reward per env step: ``exp(-d / 0.2)`` in (0, 1], with ``d`` the block-goal distance in metres.
@@ -28,6 +29,7 @@ at the centre (about 80 with goal_range 0.2).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 from tia.envs import rendering
@@ -38,7 +40,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from tia.config import ConfigError, ManyWorldConfig
+from tia.config import DISTRACTOR_COLOURS, ConfigError, ManyWorldConfig
 from tia.envs import check_render_mode
 
 ARENA_HALF = 0.3  # half-width of the visible floor, metres
@@ -48,15 +50,20 @@ SPAWN_RANGE = 0.2
 GOAL_RADIUS = 0.055  # big and opaque enough that reconstruction cannot ignore it at 32x32
 REWARD_LENGTH_SCALE = 0.2
 PHYSICS_STEPS_PER_ENV_STEP = 5
-DISTRACTOR_COLOURS = ("1 0.85 0.1 1", "0.15 0.75 0.15 1", "0.6 0.25 0.85 1")
+#: RGBA of the distractor colours (the names of ``tia.config.DistractorColour``). Purple is the
+#: nearest to the target's blue (0 0.35 1), nearer than to the floor; black the farthest of the four.
+PALETTE = {"yellow": "1 0.85 0.1 1", "green": "0.15 0.75 0.15 1", "purple": "0.6 0.25 0.85 1", "black": "0.1 0.1 0.1 1"}
 MAX_DISTRACTORS = len(DISTRACTOR_COLOURS)
 DISTRACTOR_SPEED_RANGE = (0.4, 0.9)  # fraction of the target block's top speed
 
 
 def check_config(env: ManyWorldConfig) -> None:
-    """Fail early on a distractor count the scene cannot hold."""
+    """Fail early on a distractor count the scene cannot hold, or one without a colour for each block."""
     if not 0 <= env.distractors <= MAX_DISTRACTORS:
         raise ConfigError(f"'env.distractors' must be in 0..{MAX_DISTRACTORS}, got {env.distractors}")
+    if len(env.distractor_colours) < env.distractors:
+        raise ConfigError(f"'env.distractor_colours' names {len(env.distractor_colours)} colours for "
+                          f"{env.distractors} distractors; give one per block (from {', '.join(PALETTE)})")
 
 
 def _block(name: str, rgba: str, height: float) -> str:
@@ -68,10 +75,10 @@ def _block(name: str, rgba: str, height: float) -> str:
     </body>"""
 
 
-def scene_xml(distractors: int) -> str:
-    """MJCF of a ManyWorld scene with ``distractors`` distractor blocks."""
+def scene_xml(distractors: int, colours: Sequence[str] = DISTRACTOR_COLOURS) -> str:
+    """MJCF of a ManyWorld scene with ``distractors`` distractor blocks of the first ``colours``."""
     bodies = [_block("target", "0 0.35 1 1", 0.02)]
-    bodies += [_block(f"distractor{i}", DISTRACTOR_COLOURS[i], 0.04 + 0.02 * i) for i in range(distractors)]
+    bodies += [_block(f"distractor{i}", PALETTE[colours[i]], 0.04 + 0.02 * i) for i in range(distractors)]
     motors = [f'<motor joint="{b}_{axis}" gear="1" ctrlrange="-1 1"/>'
               for b in ["target"] + [f"distractor{i}" for i in range(distractors)] for axis in "xy"]
     return f"""
@@ -103,16 +110,20 @@ class ManyWorldEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(self, distractors: int = 0, image_size: int = 32, time_limit: int = 250, action_repeat: int = 2,
-                 goal_range: float = 0.0, render_mode: str | None = None):
+                 goal_range: float = 0.0, distractor_colours: Sequence[str] = DISTRACTOR_COLOURS,
+                 render_mode: str | None = None):
         if not 0 <= distractors <= MAX_DISTRACTORS:
             raise ValueError(f"distractors must be in 0..{MAX_DISTRACTORS}, got {distractors}")
+        unknown = [colour for colour in distractor_colours[:distractors] if colour not in PALETTE]
+        if len(distractor_colours) < distractors or unknown:
+            raise ValueError(f"need a colour per distractor from {', '.join(PALETTE)}, got {list(distractor_colours)}")
         check_render_mode(render_mode, self.metadata)
         self.distractors = distractors
         self.image_size = image_size
         self.time_limit = time_limit
         self.action_repeat = action_repeat
         self.goal_range = goal_range
-        self.model = mujoco.MjModel.from_xml_string(scene_xml(distractors))
+        self.model = mujoco.MjModel.from_xml_string(scene_xml(distractors, distractor_colours))
         # Damping of 1 N s/m on a 0.1 kg block: velocity time constant 0.1 s, top speed 1 m/s.
         self.model.dof_damping[:] = 1.0
         self.data = mujoco.MjData(self.model)
