@@ -63,7 +63,8 @@ def build(experiment: Experiment) -> list[Node]:
 
 def _env_title(env: dict[str, Any]) -> str:
     if env["name"] == "manyworld":
-        return f"manyworld, {env['distractors']} distractors"
+        colours = env.get("distractor_colours")  # present where they are not the default ones
+        return f"manyworld, {env['distractors']} distractors" + (f" ({', '.join(colours)})" if colours else "")
     return f"{env['name']} {env.get('task', '')} {env.get('background', '')}".strip()
 
 

@@ -176,3 +176,16 @@ def test_the_atari_miniature_keeps_fig7s_structure_at_minutes_per_run():
     assert len(cpu.runs) == 12  # two seeds of each cell; Fig. 4's Robotank run is atari's seed 0
     for run in cpu.runs:  # budget=cpu on Atari (configs/budget_env/atari_cpu.yaml), not V1's DMC schedule
         assert (run.config.budget.steps, run.config.env.time_limit, run.config.model.width) == (40000, 10000, 0.25)
+
+
+def test_manyworld_colours_evaluates_manyworld_cpus_runs_with_recoloured_distractors():
+    from pipeline.dag import eval_env
+
+    cpu = {run.slot: run.key for run in experiments.load("manyworld_cpu").runs}
+    colours = experiments.load("manyworld_colours")
+    assert colours.runs and all(cpu[run.slot] == run.key for run in colours.runs)
+    envs = {e.name: eval_env(colours.runs[0].config, e) for e in colours.evaluations}
+    # The default colours stay out of the env (and so of the evaluation keys), as in manyworld_cpu.
+    assert [env.get("distractor_colours") for env in envs.values()] == [
+        None, None, ["yellow", "green", "green"], ["yellow", "purple"]]
+    assert [env["distractors"] for env in envs.values()] == [2, 3, 3, 2]
