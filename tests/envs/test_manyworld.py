@@ -1,8 +1,8 @@
+import typing
+
 import gymnasium as gym
 import numpy as np
 import pytest
-
-import typing
 
 from tia.config import DistractorColour, ManyWorldConfig
 from tia.envs import make_env
