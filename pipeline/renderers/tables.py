@@ -281,7 +281,7 @@ def text_ttest(ctx: Context) -> list[Path]:
 @claim("table4", "With 2 distractors TIA returns more than Dreamer, in-domain and on transfer to 3 distractors.")
 def tia_beats_dreamer_with_two_distractors(ctx: Context) -> list[Finding]:
     return [compare(ctx, e.name, e.name, {"method": "tia", "distractors": 2}, {"method": "dreamer", "distractors": 2},
-                    "table4") for e in ctx.experiment.evaluations]
+                    "table4") for e in ctx.experiment.evaluations if e.name in EVAL_NAMES]  # the claim's two
 
 
 @claim("table3", "Trained on natural video, TIA transfers better than Dreamer to an unseen video class.")
