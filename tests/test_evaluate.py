@@ -7,7 +7,8 @@ import pytest
 from tests.conftest import tiny_config
 from tia.config import ConfigError
 from tia.envs import make_env
-from tia.evaluate import MEDIA_STEPS, evaluate, evaluate_policy, main
+from tia.evaluate import evaluate, evaluate_policy, main
+from tia.media import MEDIA_STEPS
 from tia.rollout import EVALUATION_EPISODES, derive_seed
 from tia.train import train
 

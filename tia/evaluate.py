@@ -38,13 +38,11 @@ from tia.config import (Config, ConfigError, EnvConfig, env_from_dict, env_prese
                         parse_command_options, to_dict, without_neutral_defaults)
 from tia.envs import make_env
 from tia.envs.policies import SCRIPTED_POLICIES, Policy
-from tia.media import write_reconstructions
+from tia.media import MEDIA_STEPS, write_reconstructions
 from tia.returns import mean_std
 from tia.rollout import EVALUATION_EPISODES, MEDIA_BATCHES, AgentPolicy, derive_seed, episode_return, run_episode
 from tia.rundir import EVALS, RunDirError, atomic_write_json, is_done, load_checkpoint, os_error_message, read_config
 from tia.train import select_device, to_batch
-
-MEDIA_STEPS = 16  # per episode, as in a training run's dumps
 
 
 @dataclass(frozen=True)

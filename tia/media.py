@@ -17,6 +17,8 @@ import torch
 
 from tia.rundir import MEDIA, atomic_write_bytes
 
+MEDIA_STEPS = 16  # steps per sequence of a dump, training's or an evaluation's
+
 
 def to_uint8(name: str, images: torch.Tensor) -> np.ndarray:
     """Images in [-0.5, 0.5] (masks in [0, 1], one channel) -> uint8 RGB."""

@@ -31,7 +31,7 @@ from tia.config import (Config, ConfigError, DreamerV2Method, first_difference, 
 from tia.envs import make_env
 from tia.envs.policies import RandomPolicy
 from tia.malloc import retain_freed_memory
-from tia.media import training_dump, write_reconstructions
+from tia.media import MEDIA_STEPS, training_dump, write_reconstructions
 from tia.provenance import Provenance
 from tia.replay import Replay
 from tia.rollout import (EVAL_EPISODES, MEDIA_BATCHES, REPLAY_SAMPLING, TRAIN_EPISODES, AgentPolicy, derive_seed,
@@ -292,7 +292,7 @@ class Trainer:
         if self.loop.updates == 0:
             return
         rng = np.random.default_rng(derive_seed(self.config.seed, MEDIA_BATCHES))
-        length = min(self.config.budget.batch_length, 16)
+        length = min(self.config.budget.batch_length, MEDIA_STEPS)
         batch = to_batch(self.replay.sample(4, length, rng), self.device)
         panels = write_reconstructions(training_dump(self.run_dir, self.loop.env_steps),
                                        self.agent.world_model.reconstruct(batch))
