@@ -12,7 +12,7 @@ overrides:
   - model.width=0.5            # world models of ~0.25M parameters instead of ~1M
   - agent.free_nats=0.3        # 3.0 in the paper: on these simple frames both methods' KL sits below 1 nat, and a floor above it leaves the prior untrained
   - agent.model_lr=1.0e-3      # 6e-4 in the paper: every method takes off 2,500-5,000 env steps earlier
-  - agent.action_init_std=1.0  # 5.0 in the paper: a saturated tanh passes little gradient early on
+  - agent.action_init_std=1.0  # 5.0 in the paper; 1.0 from the first miniature on (5.0 did no worse on trial seeds, docs/manyworld_cpu.md)
   - agent.imagine_starts=64    # imagine from 64 posterior states per update instead of all 512
 budgets:  # at its own budget only, so that budget=smoke stays a smoke run
   smoke: {seeds: [0], episodes: 2}  # the structure in minutes: one seed per cell, 2 episodes per evaluation
