@@ -28,7 +28,7 @@ def test_the_mini_preset_measures_the_miniature_experiments_settings():
     config = load(["method=dreamer", "model=manyworld_dreamer", *preset_overrides("mini")])
     assert PRESETS["mini"]["experiment"] == "mini_manyworld"
     assert (config.budget.batch_size, config.budget.batch_length) == (16, 32)
-    assert (config.model.width, config.agent.imagine_starts, config.agent.free_nats) == (0.5, 64, 0.3)
+    assert (config.model.width, config.agent.imagine_starts, config.agent.free_nats) == (0.5, 64, 0.1)
     assert config.agent.model_lr == 1.0e-3
 
 

@@ -7,7 +7,8 @@ outputs: [table4, fig6, fig8, fig5]
 budget: mini
 seeds: [0, 1, 2, 3, 4]
 # One set of settings for every method, chosen on seeds 100 and up (docs/manyworld_cpu.md has the
-# runs behind each choice); the miniature (mini_manyworld) has the same at 22,500 env steps.
+# runs behind each choice); the miniature (mini_manyworld) has the same at 22,500 env steps, but for
+# 0.1 free nats, chosen on trial seeds after this run was made: its next run takes 0.1 too.
 overrides:
   - model.width=0.5            # world models of ~0.25M parameters instead of ~1M
   - agent.free_nats=0.3        # 3.0 in the paper: on these simple frames both methods' KL sits below 1 nat, and a floor above it leaves the prior untrained
