@@ -9,7 +9,7 @@ seeds: [0, 1, 2]
 # manyworld_cpu's settings, so that its runs with 2 distractors are these runs (the same keys).
 overrides:
   - model.width=0.5
-  - agent.free_nats=0.3
+  - agent.free_nats=0.1
   - agent.model_lr=1.0e-3
   - agent.action_init_std=1.0
   - agent.imagine_starts=64
@@ -17,7 +17,7 @@ budgets:
   smoke: {seeds: [0], episodes: 2}
   mini:
     overrides:
-      - budget.steps=35000
+      - budget.steps=27500
       - budget.eval_episodes=10
 cells:
   - {method: dreamer, env.distractors: 2}

@@ -1,17 +1,17 @@
 description: >-
   The paper's Table 4 and the ManyWorld panels of Figs. 6 (with Dreamer-Inverse), 8 and 5 on one
-  2-core CPU, with runs long enough for TIA's latest take-offs: the miniature's settings at 35,000
-  env steps, 5 seeds per cell, 10-episode training-time evaluations. About 3.1 hours of training
-  on a 2-core AMD EPYC (367.6 CPU-job minutes, two jobs at a time), then the evaluations.
+  2-core CPU, with runs long enough for TIA's take-offs: the miniature's settings at 27,500 env
+  steps, 5 seeds per cell, 10-episode training-time evaluations. About 2.3 hours of training on a
+  2-core AMD EPYC (about 280 CPU-job minutes at trial runs' times, two jobs at a time), then the
+  evaluations.
 outputs: [table4, fig6, fig8, fig5]
 budget: mini
 seeds: [0, 1, 2, 3, 4]
 # One set of settings for every method, chosen on seeds 100 and up (docs/manyworld_cpu.md has the
-# runs behind each choice); the miniature (mini_manyworld) has the same at 22,500 env steps, but for
-# 0.1 free nats, chosen on trial seeds after this run was made: its next run takes 0.1 too.
+# runs behind each choice); the miniature (mini_manyworld) has the same at 22,500 env steps.
 overrides:
   - model.width=0.5            # world models of ~0.25M parameters instead of ~1M
-  - agent.free_nats=0.3        # 3.0 in the paper: on these simple frames both methods' KL sits below 1 nat, and a floor above it leaves the prior untrained
+  - agent.free_nats=0.1        # 3.0 in the paper; at 0.3 TIA's task KL sat at the floor until a late take-off, at 0.1 every trial seed took off by 20,000 env steps
   - agent.model_lr=1.0e-3      # 6e-4 in the paper: every method takes off 2,500-5,000 env steps earlier
   - agent.action_init_std=1.0  # 5.0 in the paper; 1.0 from the first miniature on (5.0 did no worse on trial seeds, docs/manyworld_cpu.md)
   - agent.imagine_starts=64    # imagine from 64 posterior states per update instead of all 512
@@ -19,7 +19,7 @@ budgets:  # at its own budget only, so that budget=smoke stays a smoke run
   smoke: {seeds: [0], episodes: 2}  # the structure in minutes: one seed per cell, 2 episodes per evaluation
   mini:
     overrides:
-      - budget.steps=35000       # 10,000 random prefill steps, then 25,000 collected ones (2,900 updates)
+      - budget.steps=27500       # 10,000 random prefill steps, then 17,500 collected ones (2,150 updates)
       - budget.eval_episodes=10  # training-time evaluations (Fig. 6's curves): less noise for the convergence check
 # TIA has the paper's lambdas (Table 2, configs/lambdas.yaml: 600 / 2.0 with 1 distractor, 150 / 2.0
 # with 2). Dreamer-Inverse joins Table 4 as two more columns, as it joins the paper's Fig. 6.
