@@ -2,7 +2,8 @@ description: >-
   Why Dreamer and TIA lose on ManyWorld's transfer env: manyworld_cpu's runs with 2 distractors
   (seeds 0-2) evaluated in-domain, on the transfer env (a third block, purple, a colour no run saw
   in training), with a third block of a training colour instead, and with the two training blocks'
-  green swapped for purple. 36.5 minutes on a 2-core AMD EPYC (65.6 CPU-job minutes).
+  green swapped for purple. 55 s on a 2-core AMD EPYC after manyworld_cpu (its runs, 12 more
+  evaluations).
 outputs: [table4]
 budget: mini
 seeds: [0, 1, 2]

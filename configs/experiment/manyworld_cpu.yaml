@@ -1,9 +1,8 @@
 description: >-
   The paper's Table 4 and the ManyWorld panels of Figs. 6 (with Dreamer-Inverse), 8 and 5 on one
-  2-core CPU, with runs long enough for TIA's take-offs: the miniature's settings at 27,500 env
-  steps, 5 seeds per cell, 10-episode training-time evaluations. About 2.3 hours of training on a
-  2-core AMD EPYC (about 280 CPU-job minutes at trial runs' times, two jobs at a time), then the
-  evaluations.
+  2-core CPU: the miniature's settings at 27,500 env steps (its 22,500 stop where TIA takes off),
+  5 seeds per cell, 10-episode training-time evaluations. 2.3 hours on a 2-core AMD EPYC
+  (8,306 s with the evaluations; 261.2 CPU-job minutes of training, two jobs at a time).
 outputs: [table4, fig6, fig8, fig5]
 budget: mini
 seeds: [0, 1, 2, 3, 4]
