@@ -3,7 +3,7 @@ description: >-
   (seeds 0-2) evaluated in-domain, on the transfer env (a third block, purple, a colour no run saw
   in training), with a third block of a training colour instead, and with the two training blocks'
   green swapped for purple. 55 s on a 2-core AMD EPYC after manyworld_cpu (its runs, 12 more
-  evaluations).
+  evaluations); on its own it trains those 6 runs first.
 outputs: [table4]
 budget: mini
 seeds: [0, 1, 2]
