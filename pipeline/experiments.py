@@ -17,6 +17,13 @@ An experiment file declares (every key below; configs/README.md maps the config 
     slurm: {timeout_min: 60, cpus_per_task: 2, mem_gb: 8, gpus_per_node: 0}
     budgets: {smoke: {seeds: [0], episodes: 2, overrides: ["model.width=0.25"]},  # what a budget also changes
               mini: {overrides: ["budget.steps=22500"]}}
+    extends: mini_manyworld             # its budget, overrides and budgets come first (below)
+
+An experiment that ``extends`` another trains its runs the other's way: it takes that one's
+``budget``, ``overrides`` and ``budgets`` (its own ``budget`` replaces the one taken, its own
+``overrides`` follow those taken, and its own ``budgets`` entry for a budget replaces the one taken
+for that budget, whole). Everything else (what it trains, evaluates and reports) it states itself.
+So experiments that must share runs (the same keys) share one copy of the settings.
 
 A paper-level experiment is composed of others and holds nothing else:
 
@@ -53,7 +60,7 @@ from pipeline.slurm import settings_error
 
 GROUPS = ("method", "env", "model")
 EXPERIMENT_KEYS = ("description", "outputs", "budget", "seeds", "overrides", "grid", "cells", "conditions", "exclude",
-                   "evaluations", "references", "evaluation_seed", "slurm", "budgets", "include")
+                   "evaluations", "references", "evaluation_seed", "slurm", "budgets", "include", "extends")
 #: What an entry of ``budgets`` may change when its budget is chosen.
 BUDGET_KEYS = ("seeds", "episodes", "overrides")
 #: The keys of a composed experiment (one with ``include``).
@@ -156,7 +163,9 @@ def available() -> list[str]:
     return sorted(p.stem for p in experiment_dir().glob("*.yaml"))
 
 
-def read_spec(name: str) -> dict[str, Any]:
+def read_spec(name: str, chain: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The experiment file's keys, with what it takes from the experiment it ``extends`` (``chain``:
+    the experiments that extend this one, to catch a loop)."""
     path = experiment_dir() / f"{name}.yaml"
     if not path.is_file():
         raise ExperimentError(f"unknown experiment '{name}'; valid choices: {', '.join(available())}")
@@ -178,7 +187,32 @@ def read_spec(name: str) -> dict[str, Any]:
         included = spec["include"]
         if not isinstance(included, list) or not included or not all(isinstance(n, str) for n in included):
             raise ExperimentError(f"{path}: 'include' must be a non-empty list of experiment names, got {included!r}")
+    if "extends" in spec:
+        return _extended(name, spec, (*chain, name))
     return spec
+
+
+def _extended(name: str, spec: dict[str, Any], chain: tuple[str, ...]) -> dict[str, Any]:
+    """``spec`` with the ``budget``, ``overrides`` and ``budgets`` of the experiment it extends."""
+    base_name = spec.pop("extends")
+    if not isinstance(base_name, str) or not base_name:
+        raise ExperimentError(f"experiment '{name}': 'extends' must name one experiment, got {base_name!r}; "
+                              f"valid choices: {', '.join(available())}")
+    if base_name in chain:
+        raise ExperimentError(f"experiment '{chain[0]}' extends itself: {' -> '.join([*chain, base_name])}")
+    try:
+        base = read_spec(base_name, chain)
+    except ExperimentError as error:
+        raise ExperimentError(f"experiment '{name}' extends '{base_name}': {error}") from None
+    if "include" in base:
+        raise ExperimentError(f"experiment '{name}' extends '{base_name}', a composed experiment (with 'include'), "
+                              f"which has no run settings to take; extend one of its members")
+    own_budgets = spec.get("budgets") or {}
+    if not isinstance(own_budgets, dict):
+        return spec  # _with_budget names the problem
+    return {**spec, "budget": spec.get("budget", base.get("budget", "paper")),
+            "overrides": [*(base.get("overrides") or []), *(spec.get("overrides") or [])],
+            "budgets": {**(base.get("budgets") or {}), **own_budgets}}
 
 
 def split_overrides(args: list[str]) -> tuple[dict[str, Any], list[str]]:

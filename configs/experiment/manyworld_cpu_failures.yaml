@@ -6,16 +6,9 @@ description: >-
   the reward-relevant features). Two runs of its own, 11 minutes on a 2-core AMD EPYC
   (641 s, two at a time).
 outputs: [fig12]
-budget: mini
+# manyworld_cpu's settings, so that its first condition is manyworld_cpu's TIA run of seed 0.
+extends: manyworld_cpu
 seeds: [0]
-overrides:  # manyworld_cpu's (and its budgets entry), so that its first condition is manyworld_cpu's TIA run of seed 0
-  - model.width=0.5
-  - agent.free_nats=0.1
-  - agent.model_lr=1.0e-3
-  - agent.action_init_std=1.0
-  - agent.imagine_starts=64
-budgets:
-  mini: {overrides: [budget.steps=27500, budget.eval_episodes=10]}
 cells:
   - {method: tia, env.distractors: 2}
 conditions:

@@ -10,7 +10,7 @@ seeds: [0, 1]
 overrides:
   - model.width=0.5            # world models of ~0.25M parameters instead of ~1M
   - agent.free_nats=0.1        # 3.0 in the paper; at 0.3 TIA's task KL sat at the floor until a late take-off, at 0.1 every trial seed took off by 20,000 env steps
-  - agent.model_lr=1.0e-3      # 6e-4 in the paper: both methods take off 2,500-5,000 env steps earlier
+  - agent.model_lr=1.0e-3      # 6e-4 in the paper: Dreamer and TIA take off 2,500-5,000 env steps earlier
   - agent.action_init_std=1.0  # 5.0 in the paper; 1.0 from the first miniature on (5.0 did no worse on trial seeds, docs/manyworld_cpu.md)
   - agent.imagine_starts=64    # imagine from 64 posterior states per update instead of all 512
 budgets:  # at its own budget only, so that budget=smoke stays a smoke run

@@ -3,7 +3,7 @@ import pytest
 from pipeline import experiments
 from pipeline.experiments import ExperimentError
 from tia.config import load
-from tests.pipeline.conftest import TINY_EXPERIMENT
+from tests.pipeline.conftest import TINY_BUDGET, TINY_EXPERIMENT
 
 
 def test_grid_and_cells_expand_into_runs_with_stable_keys(configs):
@@ -140,6 +140,40 @@ def test_bad_budget_entries_name_the_valid_choices(configs, budgets, message):
     configs("scaled", {**TINY_EXPERIMENT, "budgets": budgets})
     with pytest.raises(ExperimentError) as error:
         experiments.load("scaled")
+    assert message in str(error.value)
+
+
+def test_an_extending_experiment_trains_the_others_runs_and_states_the_rest_itself(configs):
+    base = {**TINY_EXPERIMENT, "budgets": {"smoke": {"seeds": [0, 1], "overrides": TINY_BUDGET},
+                                           "mini": {"overrides": ["budget.steps=900"]}}}
+    configs("base", base)
+    configs("same", {"description": "same runs", "outputs": ["table4"], "extends": "base",
+                     "cells": [base["cells"][1]], "evaluations": [{"name": "in_domain", "episodes": 2}]})
+    parent, child = experiments.load("base"), experiments.load("same")
+    assert [r.key for r in child.runs] == [r.key for r in parent.runs if r.labels["method"] == "tia"]
+    assert child.budget == "smoke" and child.seeds == [0, 1] and child.outputs == ["table4"]
+    assert [(e.name, e.episodes) for e in child.evaluations] == [("in_domain", 2)]  # its own, not the base's
+    assert {r.config.budget.steps for r in experiments.load("same", ["budget=mini"]).runs} == {900}
+
+    # Its own overrides follow the ones taken; its budgets entry replaces the one taken for that budget.
+    configs("longer", {"description": "longer", "outputs": ["table4"], "extends": "same", "cells": base["cells"],
+                       "overrides": ["agent.horizon=5"], "budgets": {"mini": {"overrides": ["budget.steps=1200"]}}})
+    longer = experiments.load("longer", ["budget=mini"])
+    assert {(r.config.agent.horizon, r.config.model.width, r.config.budget.steps) for r in longer.runs} == {
+        (5, 0.25, 1200)}
+    assert {r.seed for r in experiments.load("longer").runs} == {0, 1}  # smoke's entry still the base's
+
+
+@pytest.mark.parametrize("spec, message", [
+    ({"extends": "loop"}, "experiment 'loop' extends itself: loop -> loop"),
+    ({"extends": "nope"}, "experiment 'loop' extends 'nope': unknown experiment 'nope'; valid choices:"),
+    ({"extends": ["smoke_manyworld"]}, "'extends' must name one experiment, got ['smoke_manyworld']; valid choices:"),
+    ({"extends": "paper_manyworld"}, "extends 'paper_manyworld', a composed experiment (with 'include')"),
+])
+def test_bad_extensions_fail_before_any_work(configs, spec, message):
+    configs("loop", {**TINY_EXPERIMENT, **spec})
+    with pytest.raises(ExperimentError) as error:
+        experiments.load("loop")
     assert message in str(error.value)
 
 
