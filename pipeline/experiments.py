@@ -210,7 +210,8 @@ def _extended(name: str, spec: dict[str, Any], chain: tuple[str, ...]) -> dict[s
     own_budgets = spec.get("budgets") or {}
     if not isinstance(own_budgets, dict):
         return spec  # _with_budget names the problem
-    return {**spec, "budget": spec.get("budget", base.get("budget", "paper")),
+    taken_budget = {"budget": base["budget"]} if "budget" in base else {}
+    return {**taken_budget, **spec,
             "overrides": [*(base.get("overrides") or []), *(spec.get("overrides") or [])],
             "budgets": {**(base.get("budgets") or {}), **own_budgets}}
 
