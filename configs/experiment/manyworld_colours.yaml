@@ -10,7 +10,7 @@ extends: manyworld_cpu
 seeds: [0, 1, 2]
 cells:
   - {method: dreamer, env.distractors: 2}
-  - {method: tia, env.distractors: 2}
+  - {method: tia, env.distractors: 2, model: manyworld_tia_dreamer_size}
 evaluations:
   - {name: in_domain, episodes: 10}
   - {name: transfer, episodes: 10, env: {distractors: 3}}

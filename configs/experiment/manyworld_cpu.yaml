@@ -19,8 +19,8 @@ cells:
   - {method: dreamer, env.distractors: 0}
   - {method: dreamer, env.distractors: 1}
   - {method: dreamer, env.distractors: 2}
-  - {method: tia, env.distractors: 1}
-  - {method: tia, env.distractors: 2}
+  - {method: tia, env.distractors: 1, model: manyworld_tia_dreamer_size}
+  - {method: tia, env.distractors: 2, model: manyworld_tia_dreamer_size}
   - {method: inverse, env.distractors: 1}
   - {method: inverse, env.distractors: 2}
 evaluations:

@@ -10,7 +10,7 @@ outputs: [fig12]
 extends: manyworld_cpu
 seeds: [0]
 cells:
-  - {method: tia, env.distractors: 2}
+  - {method: tia, env.distractors: 2, model: manyworld_tia_dreamer_size}
 conditions:
   - {}                         # Table 2: lambda_Radv 150, lambda_Os 2.0
   - {method.lambda_os: 20.0}
