@@ -5,6 +5,7 @@ number of videos (Fig. 9b)."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -111,6 +112,17 @@ def last_fifth_move(part: pd.DataFrame) -> float:
     return move / final if final else (0.0 if move == 0 else float("inf"))
 
 
+def final_standard_error(part: pd.DataFrame) -> float | None:
+    """The standard error over seeds of a curve's final mean, as a share of it (None with one seed
+    or a final mean of 0): the scale of the noise in ``last_fifth_move``, whose evaluations are
+    means over the same seeds."""
+    last = part[part["step"] == part["step"].max()]["value"]  # (seeds,)
+    final = abs(float(last.mean()))
+    if len(last) < 2 or not final:
+        return None
+    return float(last.std(ddof=1)) / math.sqrt(len(last)) / final
+
+
 def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, heading: str,
                  select: dict[str, Any] | None = None) -> list[Path]:
     """One panel per task (or distractor count), one curve per training condition; ``select`` keeps
@@ -121,24 +133,28 @@ def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, heading:
     keys = [k for k in _line_keys(frame) if k != key]  # the panel says it
     conditions = list(dict.fromkeys(tuple(map(str, v)) for v in frame[keys[1:]].itertuples(index=False)))
     fig, axes = panel_grid(len(panels))
-    provenance: dict[str, Any] = {"metric": metric, "select": select or {}, "panels": {}, "last_fifth_move": {}}
+    provenance: dict[str, Any] = {"metric": metric, "select": select or {}, "panels": {}, "last_fifth_move": {},
+                                  "final_standard_error": {}}
     for ax, panel in zip(axes, panels):
         rows = frame[frame[key] == panel]
-        provenance["panels"][str(panel)], moves = {}, {}
+        provenance["panels"][str(panel)], moves, errors = {}, {}, {}
         for values, part in rows.groupby(keys, sort=False, dropna=False):
             label = _line_label(keys, values)
             style = STYLES[conditions.index(tuple(map(str, values[1:]))) % len(STYLES)]
             mean_band(ax, part, label, color=method_colour(values[0]), linestyle=style)
             provenance["panels"][str(panel)][label] = sorted(part["run"].dropna().unique().tolist())
-            moves[label] = last_fifth_move(part)
+            moves[label], errors[label] = last_fifth_move(part), final_standard_error(part)
         provenance["last_fifth_move"][str(panel)] = moves
+        provenance["final_standard_error"][str(panel)] = errors
         ax.text(0.98, 0.02, "\n".join(f"{label}: {move:.0%}{' converged' if move < CONVERGED_MOVE else ''}"
+                                       f"{'' if errors[label] is None else f' (s.e. {errors[label]:.0%})'}"
                                        for label, move in moves.items()),
                 transform=ax.transAxes, ha="right", va="bottom", fontsize=6, color="dimgrey")
         ax.set_title(f"{_panel_title(key, panel, rows)}; {_seeds(rows, keys)}", fontsize=9)
     finish_figure(fig, axes, "env steps", ylabel, f"{heading}: {_contents(frame, key)}")
     fig.text(0.5, -0.08, "Bottom right of each panel: how far each mean curve moves over the last fifth of "
-             f"training, as a share of its final value (converged: under {CONVERGED_MOVE:.0%})",
+             f"training, as a share of its final value (converged: under {CONVERGED_MOVE:.0%}), and in brackets "
+             "the standard error over seeds of that final value, on the same scale",
              ha="center", va="top", fontsize=7, color="dimgrey")
     return save_figure(ctx, paper_id, fig, provenance)
 

@@ -8,7 +8,7 @@ from pipeline import experiments
 from pipeline.experiments import Evaluation, Experiment, Run
 from pipeline.renderers import RENDERERS, Context
 from pipeline.renderers.common import origin
-from pipeline.renderers.curves import last_fifth_move
+from pipeline.renderers.curves import final_standard_error, last_fifth_move
 from pipeline.stats import iqm_confidence_interval, welch_interval, welch_t_test
 from tia.config import load
 
@@ -104,9 +104,12 @@ def test_learning_curves_say_how_far_each_mean_curve_moves_over_the_last_fifth_o
               for step, value in zip(range(0, 1001, 100), [0, 10, 20, 30, 40, 50, 60, 70, 90, 95, 100])
               for value in [value + offset]]  # two seeds around one mean: 90, 95, 100 in the last fifth
     assert last_fifth_move(pd.DataFrame(rising)) == pytest.approx(0.10)
+    assert final_standard_error(pd.DataFrame(rising)) == pytest.approx(0.05)  # finals 95 and 105: 5 of 100
     assert last_fifth_move(pd.DataFrame([{"step": s, "value": 0.0, "run": "a"} for s in (0, 1)])) == 0.0
     frame = curves({("dreamer", "none", 0): [900.0], ("tia", "none", 0): [0.0]})  # +1 at step 2000
-    assert render(store, "fig6", frame)["last_fifth_move"]["cheetah_run"] == {"Dreamer": 0.0, "TIA": 0.0}
+    provenance = render(store, "fig6", frame)
+    assert provenance["last_fifth_move"]["cheetah_run"] == {"Dreamer": 0.0, "TIA": 0.0}
+    assert provenance["final_standard_error"]["cheetah_run"] == {"Dreamer": None, "TIA": None}  # one seed each
 
 
 def test_video_count_figures_split_by_count(store):
