@@ -114,8 +114,9 @@ def last_fifth_move(part: pd.DataFrame) -> float:
 
 def final_standard_error(part: pd.DataFrame) -> float | None:
     """The standard error over seeds of a curve's final mean, as a share of it (None with one seed
-    or a final mean of 0): the scale of the noise in ``last_fifth_move``, whose evaluations are
-    means over the same seeds."""
+    or a final mean of 0): shown beside ``last_fifth_move``, it says how precisely the seeds pin
+    down the value that move is a share of (the move itself, over the same seeds, is free of their
+    fixed offsets, not of their evaluation-to-evaluation swings)."""
     last = part[part["step"] == part["step"].max()]["value"]  # (seeds,)
     final = abs(float(last.mean()))
     if len(last) < 2 or not final:
