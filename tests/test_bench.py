@@ -3,6 +3,7 @@ import json
 import pytest
 
 from pipeline import experiments
+from tests.conftest import copy_configs, write_experiment
 from tia.bench import PRESETS, SIZES, main, preset_overrides
 from tia.config import load
 
@@ -25,7 +26,7 @@ def test_bench_prints_every_figure_of_the_update(capsys, tmp_path):
 
 
 def test_the_mini_preset_measures_the_miniature_experiments_settings():
-    config = load(["method=dreamer", "model=manyworld_dreamer", *preset_overrides("mini")])
+    config = load(["method=dreamer", "model=manyworld_dreamer", *preset_overrides("mini", "dreamer")])
     assert PRESETS["mini"]["experiment"] == "mini_manyworld"
     assert (config.budget.batch_size, config.budget.batch_length) == (16, 32)
     assert (config.model.width, config.agent.imagine_starts, config.agent.free_nats) == (0.5, 64, 0.1)
@@ -33,15 +34,28 @@ def test_the_mini_preset_measures_the_miniature_experiments_settings():
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
-def test_every_preset_measures_its_experiments_schedule_and_learning_settings(name):
-    """The runs' schedule too, which an experiment may set for one budget only (budgets.<budget>)."""
+def test_every_preset_measures_its_experiments_schedule_learning_settings_and_sizes(name):
+    """The runs' schedule too, which an experiment may set for one budget only (budgets.<budget>),
+    and the model a cell names for its method (the miniature's TIA at Dreamer's size)."""
     preset = PRESETS[name]
     runs = experiments.load(preset["experiment"], [f"budget={preset['budget']}"] if "budget" in preset else []).runs
-    config = load(["method=dreamer", f"model={preset['size']}_dreamer", *SIZES[preset["size"]][0],
-                   *preset_overrides(name)])
-    for run in runs:
-        assert (run.config.budget, run.config.agent) == (config.budget, config.agent)
-        assert run.config.model.width_scale == config.model.width_scale
+    for method in sorted({run.config.method.name for run in runs}):
+        config = load([f"method={method}", f"model={preset['size']}_{method}", *SIZES[preset["size"]][0],
+                       *preset_overrides(name, method)])
+        for run in (r for r in runs if r.config.method.name == method):
+            assert (run.config.budget, run.config.agent, run.config.model) == (config.budget, config.agent,
+                                                                                config.model)
+
+
+def test_a_preset_refuses_an_experiment_whose_cells_of_one_method_name_two_models(tmp_path, monkeypatch):
+    configs = copy_configs(tmp_path / "configs")
+    spec = {"budget": "mini", "cells": [{"method": "tia", "model": "manyworld_tia"},
+                                        {"method": "tia", "model": "manyworld_tia_dreamer_size"}]}
+    write_experiment(configs, "two_sizes", spec)
+    monkeypatch.setenv("TIA_CONFIG_DIR", str(configs))
+    monkeypatch.setitem(PRESETS, "two_sizes", {"experiment": "two_sizes", "size": "manyworld", "threads": 1})
+    with pytest.raises(ValueError, match="name several models .*manyworld_tia, manyworld_tia_dreamer_size"):
+        preset_overrides("two_sizes", "tia")
 
 
 def test_bench_measures_the_v2_methods_at_the_atari_size_and_skips_what_has_no_preset(capsys, tmp_path):

@@ -44,18 +44,25 @@ COLLECTED_SIZES = ("manyworld", "atari")
 SECTIONS = ("learner", "envs")
 
 
-def preset_overrides(name: str) -> list[str]:
-    """The config overrides of a preset: its budget (else its experiment's), the experiment's shared
-    overrides and that budget's own (``budgets.<budget>.overrides``), read from the experiment file so
+def preset_overrides(name: str, method: str) -> list[str]:
+    """The config overrides of a preset for one method: its budget (else its experiment's), the
+    experiment's shared overrides, that budget's own (``budgets.<budget>.overrides``) and the model
+    that the experiment's cells of ``method`` name (``model: ...``), read from the experiment file so
     the benchmark measures exactly what that experiment trains."""
     import yaml
 
     from tia.config import config_dir
 
-    spec = yaml.safe_load((config_dir() / "experiment" / f"{PRESETS[name]['experiment']}.yaml").read_text())
+    experiment = PRESETS[name]["experiment"]
+    spec = yaml.safe_load((config_dir() / "experiment" / f"{experiment}.yaml").read_text())
     budget = PRESETS[name].get("budget", spec.get("budget", "paper"))
     own = ((spec.get("budgets") or {}).get(budget) or {}).get("overrides", [])
-    return [f"budget={budget}", *spec.get("overrides", []), *own]
+    cells = [cell for cell in spec.get("cells", []) if cell.get("method") == method]
+    models = sorted({cell["model"] for cell in cells if "model" in cell})
+    if len(models) > 1:
+        raise ValueError(f"preset '{name}': the cells of {method} in {experiment} name several models "
+                         f"({', '.join(models)}); a preset measures one")
+    return [f"budget={budget}", *spec.get("overrides", []), *own, *(f"model={m}" for m in models)]
 
 
 def matmul_gflops(device: str, repeats: int = 5) -> float:
@@ -293,8 +300,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--preset", default=None, choices=sorted(PRESETS),
                         help="an experiment's exact settings: mini = mini_manyworld (ManyWorld size, its budget's "
-                             "batch, its overrides, 1 thread), dmc_cpu = dmc_curves at budget=cpu (DMC size, "
-                             "1 thread); --sizes, --batch and --threads are then not used")
+                             "batch, its overrides, the model its cells name per method, 1 thread), dmc_cpu = "
+                             "dmc_curves at budget=cpu (DMC size, 1 thread); --sizes, --batch and --threads are "
+                             "then not used")
     parser.add_argument("--methods", default="dreamer,tia",
                         help="comma-separated: dreamer, tia, inverse (ManyWorld and DMC sizes), dreamerv2, tia_v2 "
                              "(Atari size); a method without a preset at a size is skipped there")
@@ -322,11 +330,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.batch and not shape:
         parser.error(f"--batch '{args.batch}' is not BxT (batch x sequence length, e.g. 50x50)")
     batch = (int(shape[1]), int(shape[2])) if shape else None
-    overrides: list[str] = []
     if args.preset:
         preset = PRESETS[args.preset]
         sizes, batch, args.threads = [preset["size"]], None, preset["threads"]
-        overrides = preset_overrides(args.preset)
     import torch
 
     if "cuda" in devices and not torch.cuda.is_available():
@@ -342,6 +348,7 @@ def main(argv: list[str] | None = None) -> int:
                         print(f"skipping {method} at the {size} size: no model preset", file=sys.stderr)
                         continue
                     print(f"measuring {method} at the {size} size on {device} ...", file=sys.stderr, flush=True)
+                    overrides = preset_overrides(args.preset, method) if args.preset else []
                     results.append(run_isolated(method=method, size=size, device=device, threads=args.threads,
                                                 batch=batch, repeats=args.repeats, env_steps=args.env_steps,
                                                 overrides=overrides))
