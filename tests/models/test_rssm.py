@@ -53,6 +53,22 @@ def test_observe_equals_one_obs_step_after_another():
         prev = post.map(lambda x: x[:, t])  # the sample observe fed forward
 
 
+@pytest.mark.parametrize("rssm", [RSSM(stoch=5, deter=7, hidden=6, action_dim=2, embed_dim=11),
+                                  DiscreteRSSM(latents=3, classes=4, deter=7, hidden=6, action_dim=2, embed_dim=11)],
+                         ids=["gaussian", "discrete"])
+def test_the_posterior_step_is_obs_steps_posterior_bit_for_bit_and_leaves_the_same_random_stream(rssm):
+    prev = rssm.obs_step(rssm.initial(1), torch.randn(1, 2), torch.randn(1, 11))[0]
+    action, embed = torch.randn(1, 2), torch.randn(1, 11)
+    torch.manual_seed(3)
+    post, _ = rssm.obs_step(prev, action, embed)
+    after_obs_step = torch.rand(4)
+    torch.manual_seed(3)
+    alone = rssm.posterior_step(prev, action, embed)
+    for field, value in zip(type(post)._fields, alone):
+        assert torch.equal(value, getattr(post, field)), field
+    assert torch.equal(torch.rand(4), after_obs_step)  # the next draws, as a policy's next step makes them
+
+
 def test_rssms_filtered_jointly_equal_each_filtered_on_its_own(monkeypatch):
     # Noise off, so that the joint loop's samples (drawn for both models at once) equal separate ones.
     monkeypatch.setattr(torch, "randn_like", torch.zeros_like)

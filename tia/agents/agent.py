@@ -105,7 +105,7 @@ class Agent(nn.Module):
         as the behaviour learner's ``policy_action`` picks it."""
         task = self.world_model.task
         embed = task.encoder(preprocess_obs(obs[None], self.device))
-        latent, _ = task.rssm.obs_step(state.latent, state.action, embed)
+        latent = task.rssm.posterior_step(state.latent, state.action, embed)
         action = self.behavior.policy_action(task.rssm.feat(latent), explore)
         return action[0].cpu().numpy(), PolicyState(latent, action)
 

@@ -129,6 +129,14 @@ class RSSM(nn.Module):
         prior = self.img_step(prev, action)
         return self._posterior(prior.deter, self._embed_part(embed)), prior
 
+    def posterior_step(self, prev: State, action: torch.Tensor, embed: torch.Tensor) -> State:
+        """:meth:`obs_step`'s posterior alone, bit for bit (acting needs no prior). The prior's
+        sample noise is still drawn and dropped: the random stream, and with it every episode a
+        policy collects, stays that of :meth:`obs_step`; its layers are not run."""
+        deter = self._deter_step(prev, self._action_part(action))
+        torch.randn_like(prev.stoch)  # the prior sample's noise, (B, S)
+        return self._posterior(deter, self._embed_part(embed))
+
     def observe(self, embed: torch.Tensor, action: torch.Tensor) -> tuple[State, State]:
         """Filter a sequence: embed (B, T, E), action (B, T, A) with action[:, t] leading into o_t.
 
@@ -190,6 +198,11 @@ class DiscreteRSSM(RSSM):
     def _state(self, stats: torch.Tensor, deter: torch.Tensor) -> DiscreteState:
         stoch = one_hot_sample(self.grouped(stats)).flatten(-2).to(stats.dtype)
         return DiscreteState(stats, stoch, deter)
+
+    def posterior_step(self, prev: DiscreteState, action: torch.Tensor, embed: torch.Tensor) -> DiscreteState:
+        """:meth:`obs_step`'s posterior, the prior computed too: what its multinomial sample draws
+        from the random stream is torch's to decide, so it is drawn as :meth:`obs_step` draws it."""
+        return self.obs_step(prev, action, embed)[0]
 
     def observe(self, embed: torch.Tensor, action: torch.Tensor) -> tuple[DiscreteState, DiscreteState]:
         """:meth:`RSSM.observe` for the discrete state, one RSSM at a time."""
