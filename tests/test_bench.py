@@ -47,7 +47,7 @@ def test_every_preset_measures_its_experiments_schedule_learning_settings_and_si
                                                                                 config.model)
 
 
-def test_a_preset_refuses_an_experiment_whose_cells_of_one_method_name_two_models(tmp_path, monkeypatch):
+def test_a_preset_refuses_an_experiment_whose_cells_of_one_method_name_two_models(tmp_path, monkeypatch, capsys):
     configs = copy_configs(tmp_path / "configs")
     spec = {"budget": "mini", "cells": [{"method": "tia", "model": "manyworld_tia"},
                                         {"method": "tia", "model": "manyworld_tia_dreamer_size"}]}
@@ -56,6 +56,10 @@ def test_a_preset_refuses_an_experiment_whose_cells_of_one_method_name_two_model
     monkeypatch.setitem(PRESETS, "two_sizes", {"experiment": "two_sizes", "size": "manyworld", "threads": 1})
     with pytest.raises(ValueError, match="name several models .*manyworld_tia, manyworld_tia_dreamer_size"):
         preset_overrides("two_sizes", "tia")
+    with pytest.raises(SystemExit):  # before anything is measured
+        main(["--preset", "two_sizes", "--methods", "dreamer,tia"])
+    err = capsys.readouterr().err
+    assert "name several models" in err and "measuring" not in err
 
 
 def test_bench_measures_the_v2_methods_at_the_atari_size_and_skips_what_has_no_preset(capsys, tmp_path):

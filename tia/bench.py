@@ -330,9 +330,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.batch and not shape:
         parser.error(f"--batch '{args.batch}' is not BxT (batch x sequence length, e.g. 50x50)")
     batch = (int(shape[1]), int(shape[2])) if shape else None
+    preset_methods: dict[str, list[str]] = {}
     if args.preset:
         preset = PRESETS[args.preset]
         sizes, batch, args.threads = [preset["size"]], None, preset["threads"]
+        try:
+            preset_methods = {method: preset_overrides(args.preset, method) for method in methods}
+        except ValueError as error:
+            parser.error(str(error))
     import torch
 
     if "cuda" in devices and not torch.cuda.is_available():
@@ -348,10 +353,9 @@ def main(argv: list[str] | None = None) -> int:
                         print(f"skipping {method} at the {size} size: no model preset", file=sys.stderr)
                         continue
                     print(f"measuring {method} at the {size} size on {device} ...", file=sys.stderr, flush=True)
-                    overrides = preset_overrides(args.preset, method) if args.preset else []
                     results.append(run_isolated(method=method, size=size, device=device, threads=args.threads,
                                                 batch=batch, repeats=args.repeats, env_steps=args.env_steps,
-                                                overrides=overrides))
+                                                overrides=preset_methods.get(method, [])))
         print(format_table(results))
     if "envs" in sections:
         print(env_table(args.env_agent_steps))
