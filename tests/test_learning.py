@@ -7,6 +7,7 @@ import json
 
 import pytest
 
+from pipeline import experiments
 from tests.conftest import LEARNED_CELLS, REPO
 
 pytestmark = [pytest.mark.slow, pytest.mark.longest]
@@ -18,9 +19,10 @@ def test_dreamer_and_tia_beat_the_random_policy_at_the_miniatures_budget(mini_le
     sources = json.loads((mini_learned / "mini_learned" / "sources.json").read_text())["runs"]
     committed = json.loads((REPO / "results" / "mini_manyworld" / "sources.json").read_text())["runs"]
     assert set(sources) <= set(committed)  # the miniature's runs, not look-alikes
-    cells = {key: committed[key]["cell"] for key in sources}  # e.g. "env.distractors=1,method=tia,model=..."
-    keys = [dict(part.split("=", 1) for part in cell.split(",")) for cell in cells.values()]
-    assert sorted((k["method"], int(k["env.distractors"])) for k in keys) == sorted(LEARNED_CELLS)
+    cells = {key: committed[key]["cell"] for key in sources}
+    learned = [run.cell for run in experiments.load("mini_manyworld").runs if run.seed == 0
+               and (run.cell_values["method"], run.cell_values["env.distractors"]) in LEARNED_CELLS]
+    assert sorted(cells.values()) == sorted(learned)  # the miniature's cells as it names them, TIA's model too
     ours = [e for e in evals if e.get("run") in sources]
     assert len(ours) == 2 and sorted(random) == [0, 1]
     for e in ours:
