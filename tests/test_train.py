@@ -67,8 +67,8 @@ def test_logged_update_means_equal_summing_every_update_as_python_floats(tmp_pat
     updates, logged = [], []
     real_update, real_log = Agent.update, Trainer.log
 
-    def update(self, batch, env_steps):
-        metrics = real_update(self, batch, env_steps)
+    def update(self, batch, env_steps, behavior=True):
+        metrics = real_update(self, batch, env_steps, behavior)
         updates.append(metrics)
         return metrics
 
@@ -88,6 +88,42 @@ def test_logged_update_means_equal_summing_every_update_as_python_floats(tmp_pat
                 expected[key] = expected.get(key, 0.0) + float(value)
         assert sums == expected
         start = end
+
+
+@pytest.mark.parametrize("method", ["dreamer", "tia"])
+def test_pretraining_without_the_behaviour_leaves_actor_and_value_untouched(tmp_path, monkeypatch, method):
+    """agent.pretrain_behavior=false: the pretraining updates train the world model only, later ones
+    everything, and a logged mean divides by the updates that gave its metric."""
+    from tia.agents.agent import Agent
+    from tia.train import Trainer
+
+    phases, updates = [], []
+    real_phase, real_update = Trainer.train_phase, Agent.update
+
+    def train_phase(self, count):
+        before = {k: v.clone() for k, v in self.agent.state_dict().items()}
+        real_phase(self, count)
+        phases.append({k for k, v in self.agent.state_dict().items() if not torch.equal(v, before[k])})
+
+    def update(self, batch, env_steps, behavior=True):
+        metrics = real_update(self, batch, env_steps, behavior)
+        updates.append({k: float(v) for k, v in metrics.items()})
+        return metrics
+
+    monkeypatch.setattr(Trainer, "train_phase", train_phase)
+    monkeypatch.setattr(Agent, "update", update)
+    run = tmp_path / "run"
+    train(tiny_config(f"method={method}", "agent.pretrain_behavior=false", "budget.pretrain=3"), run,
+          progress=False)
+    pretraining, later = phases[0], set.union(*phases[1:])
+    assert pretraining and not any(k.startswith("behavior.") for k in pretraining)
+    assert any(k.startswith("behavior.actor.") for k in later) and any(k.startswith("behavior.value.") for k in later)
+    assert all("actor_loss" not in m and "actor_grad_norm" not in m for m in updates[:3])
+    assert all("actor_loss" in m for m in updates[3:])
+    first_line = next(line for line in read_metrics(run) if "actor_loss" in line)
+    with_actor = [m["actor_loss"] for m in updates[:first_line["updates"]] if "actor_loss" in m]
+    assert 0 < len(with_actor) < first_line["updates"]
+    assert first_line["actor_loss"] == pytest.approx(sum(with_actor) / len(with_actor), rel=1e-12)
 
 
 def test_finished_run_is_not_trained_again(tmp_path):

@@ -62,6 +62,9 @@ class LoopState:
     train_returns: list[float] = field(default_factory=list)  # since the last metrics line
     update_sums: dict[str, float] = field(default_factory=dict)  # since the last metrics line
     update_count: int = 0
+    # Per metric, the updates that gave it: fewer than update_count for the actor's and value's while
+    # the pretraining leaves them out (agent.pretrain_behavior).
+    update_counts: dict[str, int] = field(default_factory=dict)
     metrics: list[dict[str, Any]] = field(default_factory=list)  # every metrics line so far
 
 
@@ -189,7 +192,10 @@ class Trainer:
         if path != self.run_dir / CHECKPOINT:
             print(f"warning: {self.run_dir / CHECKPOINT} cannot be read; resuming from {path}", file=sys.stderr)
         self.agent.load_training_state(state["agent"])
-        self.loop = LoopState(**state["loop"])
+        loop = state["loop"]
+        # A checkpoint of a learner before per-metric counts: every metric came from every update.
+        loop.setdefault("update_counts", dict.fromkeys(loop["update_sums"], loop["update_count"]))
+        self.loop = LoopState(**loop)
         torch.set_rng_state(state["rng"]["torch"])
         if state["rng"].get("cuda") is not None and self.device.type == "cuda":
             torch.cuda.set_rng_state(state["rng"]["cuda"], self.device)
@@ -227,12 +233,14 @@ class Trainer:
         start, first = time.perf_counter(), loop.updates
         sums: dict[str, torch.Tensor] = {}
         sample = self.replay.sample_tensors if self.replay.device else self.replay.sample
+        behavior = loop.pretrained or self.config.agent.pretrain_behavior
         for _ in range(updates):
             batch = to_batch(sample(budget.batch_size, budget.batch_length, self.sampler), self.device)
-            for key, value in self.agent.update(batch, loop.env_steps).items():
+            for key, value in self.agent.update(batch, loop.env_steps, behavior).items():
                 if key not in sums:
                     sums[key] = torch.tensor(loop.update_sums.get(key, 0.0), dtype=torch.float64, device=self.device)
                 sums[key] += value.double()
+                loop.update_counts[key] = loop.update_counts.get(key, 0) + 1
             loop.update_count += 1
             loop.updates += 1
             self.clock.updates += 1
@@ -275,11 +283,10 @@ class Trainer:
         if loop.train_returns:
             line["train/return"] = float(np.mean(loop.train_returns))
             line["train/episodes"] = len(loop.train_returns)
-        if loop.update_count:
-            line.update({k: v / loop.update_count for k, v in loop.update_sums.items()})
+        line.update({k: v / loop.update_counts[k] for k, v in loop.update_sums.items()})
         line["time/wall"] = self.clock.run_wall_time(loop)
         line["time/updates_per_s"] = self.clock.updates_per_s()
-        loop.train_returns, loop.update_sums, loop.update_count = [], {}, 0
+        loop.train_returns, loop.update_sums, loop.update_count, loop.update_counts = [], {}, 0, {}
         self._append(line)
 
     def _append(self, line: dict[str, Any]) -> None:

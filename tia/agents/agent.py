@@ -16,6 +16,9 @@ from tia.config import METHODS, Config, DreamerV2Method, resolve
 from tia.models.networks import count_parameters
 from tia.models.rssm import State
 
+#: The behaviour learner's optimiser groups, after the world model's.
+BEHAVIOR_GROUPS = ("actor", "value")
+
 
 def build_world_model(config: Config, image_shape: tuple[int, int, int], action_dim: int) -> WorldModel:
     """The world model of the config's method, as its entry in :data:`tia.config.METHODS` names it."""
@@ -71,26 +74,32 @@ class Agent(nn.Module):
         return counts
 
     # ---- learning ------------------------------------------------------------------------------
-    def compute_gradients(self, batch: Batch, env_steps: int = 0) -> dict[str, torch.Tensor]:
-        """Every outer group's gradient at the current parameters; nothing but inner groups moves.
-        ``env_steps`` (of the run so far) drives the schedules (TIA's lambda_os warm-up, V2's behaviour). Metrics are
-        detached scalar tensors on the device: nothing here waits for the device."""
+    def compute_gradients(self, batch: Batch, env_steps: int = 0, behavior: bool = True) -> dict[str, torch.Tensor]:
+        """Every outer group's gradient at the current parameters (without ``behavior``, the world
+        model's only); nothing but inner groups moves. ``env_steps`` (of the run so far) drives the
+        schedules (TIA's lambda_os warm-up, V2's behaviour). Metrics are detached scalar tensors on the
+        device: nothing here waits for the device."""
         self.optimizers.zero_grad()
         post, metrics = self.world_model.compute_gradients(batch, self.optimizers, env_steps)
-        start = self.behavior.start_states(post)  # (N, *)
-        if self.config.agent.imagine_starts:
-            keep = torch.randperm(start.deter.shape[0], device=start.deter.device)[:self.config.agent.imagine_starts]
-            start = start.map(lambda x: x[keep])
-        metrics.update(self.behavior.compute_gradients(self.world_model, start, env_steps))
+        if behavior:
+            start = self.behavior.start_states(post)  # (N, *)
+            starts = self.config.agent.imagine_starts
+            if starts:
+                keep = torch.randperm(start.deter.shape[0], device=start.deter.device)[:starts]
+                start = start.map(lambda x: x[keep])
+            metrics.update(self.behavior.compute_gradients(self.world_model, start, env_steps))
         return {k: v.detach().float() for k, v in metrics.items()}
 
-    def apply_gradients(self) -> dict[str, torch.Tensor]:
-        return {f"{name}_grad_norm": self.optimizers.step(name) for name in self.outer_groups}
+    def apply_gradients(self, behavior: bool = True) -> dict[str, torch.Tensor]:
+        """One step of every outer group (without ``behavior``, of the world model's only)."""
+        names = [n for n in self.outer_groups if behavior or n not in BEHAVIOR_GROUPS]
+        return {f"{name}_grad_norm": self.optimizers.step(name) for name in names}
 
-    def update(self, batch: Batch, env_steps: int = 0) -> dict[str, torch.Tensor]:
+    def update(self, batch: Batch, env_steps: int = 0, behavior: bool = True) -> dict[str, torch.Tensor]:
+        """One update: the world model, then (with ``behavior``) the actor and value in its imagination."""
         with torch.autocast(self.device.type, torch.bfloat16, enabled=self.autocast_bf16):
-            metrics = self.compute_gradients(batch, env_steps)
-        metrics.update(self.apply_gradients())
+            metrics = self.compute_gradients(batch, env_steps, behavior)
+        metrics.update(self.apply_gradients(behavior))
         return metrics
 
     # ---- acting --------------------------------------------------------------------------------
