@@ -48,4 +48,5 @@ agent:
   action_min_std: 1.0e-4
   eval_samples: 100
   imagine_starts: 0
-  pretrain_behavior: true  # the pretraining updates train the actor and value too
+  pretrain_actor: true  # the pretraining updates train the actor too
+  pretrain_value: true  # and the value head

@@ -67,8 +67,8 @@ def test_logged_update_means_equal_summing_every_update_as_python_floats(tmp_pat
     updates, logged = [], []
     real_update, real_log = Agent.update, Trainer.log
 
-    def update(self, batch, env_steps, behavior=True):
-        metrics = real_update(self, batch, env_steps, behavior)
+    def update(self, batch, env_steps, skip=frozenset()):
+        metrics = real_update(self, batch, env_steps, skip)
         updates.append(metrics)
         return metrics
 
@@ -90,10 +90,12 @@ def test_logged_update_means_equal_summing_every_update_as_python_floats(tmp_pat
         start = end
 
 
-@pytest.mark.parametrize("method", ["dreamer", "tia"])
-def test_pretraining_without_the_behaviour_leaves_actor_and_value_untouched(tmp_path, monkeypatch, method):
-    """agent.pretrain_behavior=false: the pretraining updates train the world model only, later ones
-    everything, and a logged mean divides by the updates that gave its metric."""
+@pytest.mark.parametrize("method, actor, value", [("dreamer", False, False), ("tia", False, False),
+                                                  ("dreamer", False, True), ("dreamer", True, False)])
+def test_pretraining_may_leave_the_actor_or_value_untouched(tmp_path, monkeypatch, method, actor, value):
+    """agent.pretrain_actor / pretrain_value false: the pretraining updates leave that part at its
+    initial weights, later ones train everything, and a logged mean divides by the updates that gave
+    its metric."""
     from tia.agents.agent import Agent
     from tia.train import Trainer
 
@@ -103,27 +105,29 @@ def test_pretraining_without_the_behaviour_leaves_actor_and_value_untouched(tmp_
     def train_phase(self, count):
         before = {k: v.clone() for k, v in self.agent.state_dict().items()}
         real_phase(self, count)
-        phases.append({k for k, v in self.agent.state_dict().items() if not torch.equal(v, before[k])})
+        phases.append({k.split(".")[1] if k.startswith("behavior.") else "world_model"
+                       for k, v in self.agent.state_dict().items() if not torch.equal(v, before[k])})
 
-    def update(self, batch, env_steps, behavior=True):
-        metrics = real_update(self, batch, env_steps, behavior)
+    def update(self, batch, env_steps, skip=frozenset()):
+        metrics = real_update(self, batch, env_steps, skip)
         updates.append({k: float(v) for k, v in metrics.items()})
         return metrics
 
     monkeypatch.setattr(Trainer, "train_phase", train_phase)
     monkeypatch.setattr(Agent, "update", update)
     run = tmp_path / "run"
-    train(tiny_config(f"method={method}", "agent.pretrain_behavior=false", "budget.pretrain=3"), run,
-          progress=False)
-    pretraining, later = phases[0], set.union(*phases[1:])
-    assert pretraining and not any(k.startswith("behavior.") for k in pretraining)
-    assert any(k.startswith("behavior.actor.") for k in later) and any(k.startswith("behavior.value.") for k in later)
-    assert all("actor_loss" not in m and "actor_grad_norm" not in m for m in updates[:3])
-    assert all("actor_loss" in m for m in updates[3:])
-    first_line = next(line for line in read_metrics(run) if "actor_loss" in line)
-    with_actor = [m["actor_loss"] for m in updates[:first_line["updates"]] if "actor_loss" in m]
-    assert 0 < len(with_actor) < first_line["updates"]
-    assert first_line["actor_loss"] == pytest.approx(sum(with_actor) / len(with_actor), rel=1e-12)
+    train(tiny_config(f"method={method}", f"agent.pretrain_actor={actor}", f"agent.pretrain_value={value}",
+                      "budget.pretrain=3"), run, progress=False)
+    moved = {"world_model"} | {part for part, kept in (("actor", actor), ("value", value)) if kept}
+    assert phases[0] == moved
+    assert set.union(*phases[1:]) == {"world_model", "actor", "value"}
+    for part, kept in (("actor", actor), ("value", value)):
+        assert all((f"{part}_grad_norm" in m) == kept for m in updates[:3])
+        assert all(f"{part}_grad_norm" in m for m in updates[3:])
+    first_line = next(line for line in read_metrics(run) if "actor_grad_norm" in line)
+    norms = [m["actor_grad_norm"] for m in updates[:first_line["updates"]] if "actor_grad_norm" in m]
+    assert len(norms) < first_line["updates"] or actor
+    assert first_line["actor_grad_norm"] == pytest.approx(sum(norms) / len(norms), rel=1e-12)
 
 
 def test_finished_run_is_not_trained_again(tmp_path):

@@ -258,9 +258,10 @@ class AgentConfig:
     action_min_std: float
     eval_samples: int  # evaluation action = most likely of this many actor samples ("mode")
     imagine_starts: int  # imagination start states per update (0: every posterior state of the batch)
-    # The pretraining updates (``budget.pretrain``) train the actor and value too, as the original's do;
-    # false: the world model only, so that the first collected episodes come from the untrained actor.
-    pretrain_behavior: bool = True
+    # Whether the pretraining updates (``budget.pretrain``) train the actor and the value head too, as
+    # the original's do; false leaves that part at its initial weights until the first phase after them.
+    pretrain_actor: bool = True
+    pretrain_value: bool = True
 
 
 @dataclass(kw_only=True)
@@ -347,7 +348,8 @@ EXECUTION_KEYS = ("run_dir", "device", "threads", "logger", "cuda")
 #: for bit: at that default a key stays out of a run's identity, so that the runs keep their keys
 #: (and resume) and their committed results stay current.
 NEUTRAL_DEFAULTS = {("method", "lambda_os_warmup"): 0, ("model", "width_scale"): 1.0,
-                    ("env", "distractor_colours"): list(DISTRACTOR_COLOURS), ("agent", "pretrain_behavior"): True}
+                    ("env", "distractor_colours"): list(DISTRACTOR_COLOURS), ("agent", "pretrain_actor"): True,
+                    ("agent", "pretrain_value"): True}
 TAGGED_UNIONS = {"method": {name: entry.config for name, entry in METHODS.items()},
                  "env": {name: entry.config for name, entry in ENVS.items()}}
 

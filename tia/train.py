@@ -63,7 +63,7 @@ class LoopState:
     update_sums: dict[str, float] = field(default_factory=dict)  # since the last metrics line
     update_count: int = 0
     # Per metric, the updates that gave it: fewer than update_count for the actor's and value's while
-    # the pretraining leaves them out (agent.pretrain_behavior).
+    # the pretraining leaves them out (agent.pretrain_actor, pretrain_value).
     update_counts: dict[str, int] = field(default_factory=dict)
     metrics: list[dict[str, Any]] = field(default_factory=list)  # every metrics line so far
 
@@ -233,10 +233,12 @@ class Trainer:
         start, first = time.perf_counter(), loop.updates
         sums: dict[str, torch.Tensor] = {}
         sample = self.replay.sample_tensors if self.replay.device else self.replay.sample
-        behavior = loop.pretrained or self.config.agent.pretrain_behavior
+        cfg = self.config.agent
+        pretrained = {"actor": cfg.pretrain_actor, "value": cfg.pretrain_value}
+        skip = frozenset() if loop.pretrained else frozenset(group for group, kept in pretrained.items() if not kept)
         for _ in range(updates):
             batch = to_batch(sample(budget.batch_size, budget.batch_length, self.sampler), self.device)
-            for key, value in self.agent.update(batch, loop.env_steps, behavior).items():
+            for key, value in self.agent.update(batch, loop.env_steps, skip).items():
                 if key not in sums:
                     sums[key] = torch.tensor(loop.update_sums.get(key, 0.0), dtype=torch.float64, device=self.device)
                 sums[key] += value.double()

@@ -74,14 +74,15 @@ class Agent(nn.Module):
         return counts
 
     # ---- learning ------------------------------------------------------------------------------
-    def compute_gradients(self, batch: Batch, env_steps: int = 0, behavior: bool = True) -> dict[str, torch.Tensor]:
-        """Every outer group's gradient at the current parameters (without ``behavior``, the world
-        model's only); nothing but inner groups moves. ``env_steps`` (of the run so far) drives the
-        schedules (TIA's lambda_os warm-up, V2's behaviour). Metrics are detached scalar tensors on the
-        device: nothing here waits for the device."""
+    def compute_gradients(self, batch: Batch, env_steps: int = 0,
+                          skip: frozenset[str] = frozenset()) -> dict[str, torch.Tensor]:
+        """Every outer group's gradient at the current parameters (no imagination when ``skip`` holds
+        both behaviour groups); nothing but inner groups moves. ``env_steps`` (of the run so far)
+        drives the schedules (TIA's lambda_os warm-up, V2's behaviour). Metrics are detached scalar
+        tensors on the device: nothing here waits for the device."""
         self.optimizers.zero_grad()
         post, metrics = self.world_model.compute_gradients(batch, self.optimizers, env_steps)
-        if behavior:
+        if not skip >= set(BEHAVIOR_GROUPS):
             start = self.behavior.start_states(post)  # (N, *)
             starts = self.config.agent.imagine_starts
             if starts:
@@ -90,16 +91,16 @@ class Agent(nn.Module):
             metrics.update(self.behavior.compute_gradients(self.world_model, start, env_steps))
         return {k: v.detach().float() for k, v in metrics.items()}
 
-    def apply_gradients(self, behavior: bool = True) -> dict[str, torch.Tensor]:
-        """One step of every outer group (without ``behavior``, of the world model's only)."""
-        names = [n for n in self.outer_groups if behavior or n not in BEHAVIOR_GROUPS]
-        return {f"{name}_grad_norm": self.optimizers.step(name) for name in names}
+    def apply_gradients(self, skip: frozenset[str] = frozenset()) -> dict[str, torch.Tensor]:
+        """One step of every outer group but those in ``skip``."""
+        return {f"{name}_grad_norm": self.optimizers.step(name) for name in self.outer_groups if name not in skip}
 
-    def update(self, batch: Batch, env_steps: int = 0, behavior: bool = True) -> dict[str, torch.Tensor]:
-        """One update: the world model, then (with ``behavior``) the actor and value in its imagination."""
+    def update(self, batch: Batch, env_steps: int = 0, skip: frozenset[str] = frozenset()) -> dict[str, torch.Tensor]:
+        """One update: the world model, then the actor and value in its imagination; the behaviour
+        groups in ``skip`` (of :data:`BEHAVIOR_GROUPS`) do not move."""
         with torch.autocast(self.device.type, torch.bfloat16, enabled=self.autocast_bf16):
-            metrics = self.compute_gradients(batch, env_steps, behavior)
-        metrics.update(self.apply_gradients(behavior))
+            metrics = self.compute_gradients(batch, env_steps, skip)
+        metrics.update(self.apply_gradients(skip))
         return metrics
 
     # ---- acting --------------------------------------------------------------------------------
