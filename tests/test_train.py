@@ -174,6 +174,27 @@ def test_interrupted_and_resumed_equals_uninterrupted(tmp_path, learner):
     assert [s["finished"] for s in sessions] == [False, True]
 
 
+def test_a_checkpoint_without_per_metric_counts_resumes_as_before(tmp_path):
+    """A checkpoint written before LoopState counted updates per metric resumes, every metric's
+    mean taken over every update as then."""
+    config = tiny_config("budget.log_every=1000", "budget.checkpoint_every=250")
+    train(config, tmp_path / "full", progress=False)
+    calls = {"n": 0}
+
+    def stop_after_two_episodes():
+        calls["n"] += 1
+        return calls["n"] > 2
+
+    assert not train(config, tmp_path / "resumed", progress=False, should_stop=stop_after_two_episodes)
+    path = tmp_path / "resumed" / "checkpoints" / "latest.pt"
+    state = torch.load(path, weights_only=False)
+    assert state["loop"]["update_sums"]  # the means still to log span the resume
+    del state["loop"]["update_counts"]
+    torch.save(state, path)
+    assert train(config, tmp_path / "resumed", progress=False)
+    assert deterministic(read_metrics(tmp_path / "full")) == deterministic(read_metrics(tmp_path / "resumed"))
+
+
 def tree(path):
     return {str(p.relative_to(path)): p.stat().st_mtime_ns for p in path.rglob("*") if p.is_file()}
 

@@ -234,8 +234,8 @@ class Trainer:
         sums: dict[str, torch.Tensor] = {}
         sample = self.replay.sample_tensors if self.replay.device else self.replay.sample
         cfg = self.config.agent
-        pretrained = {"actor": cfg.pretrain_actor, "value": cfg.pretrain_value}
-        skip = frozenset() if loop.pretrained else frozenset(group for group, kept in pretrained.items() if not kept)
+        in_pretraining = {"actor": cfg.pretrain_actor, "value": cfg.pretrain_value}
+        skip = frozenset() if loop.pretrained else frozenset(g for g, trained in in_pretraining.items() if not trained)
         for _ in range(updates):
             batch = to_batch(sample(budget.batch_size, budget.batch_length, self.sampler), self.device)
             for key, value in self.agent.update(batch, loop.env_steps, skip).items():
