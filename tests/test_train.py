@@ -156,17 +156,21 @@ def test_same_seed_same_metrics(tmp_path, learner):
     assert deterministic(read_metrics(tmp_path / "a")) != deterministic(read_metrics(tmp_path / "c"))
 
 
+def stop_after(episodes):
+    """A ``should_stop`` for :func:`train` that stops a session after ``episodes`` episodes."""
+    calls = {"n": 0}
+
+    def should_stop():
+        calls["n"] += 1
+        return calls["n"] > episodes
+    return should_stop
+
+
 @pytest.mark.parametrize("learner", ["tia", "dreamerv2_evicting", "tia_v2"])
 def test_interrupted_and_resumed_equals_uninterrupted(tmp_path, learner):
     config = tiny_config(*LEARNERS[learner])
     train(config, tmp_path / "full", progress=False)
-    calls = {"n": 0}
-
-    def stop_after_two_episodes():
-        calls["n"] += 1
-        return calls["n"] > 2
-
-    assert not train(config, tmp_path / "resumed", progress=False, should_stop=stop_after_two_episodes)
+    assert not train(config, tmp_path / "resumed", progress=False, should_stop=stop_after(2))
     assert not (tmp_path / "resumed" / "DONE").exists()
     assert train(config, tmp_path / "resumed", progress=False)
     assert deterministic(read_metrics(tmp_path / "full")) == deterministic(read_metrics(tmp_path / "resumed"))
@@ -179,13 +183,7 @@ def test_a_checkpoint_without_per_metric_counts_resumes_as_before(tmp_path):
     mean taken over every update as then."""
     config = tiny_config("budget.log_every=1000", "budget.checkpoint_every=250")
     train(config, tmp_path / "full", progress=False)
-    calls = {"n": 0}
-
-    def stop_after_two_episodes():
-        calls["n"] += 1
-        return calls["n"] > 2
-
-    assert not train(config, tmp_path / "resumed", progress=False, should_stop=stop_after_two_episodes)
+    assert not train(config, tmp_path / "resumed", progress=False, should_stop=stop_after(2))
     path = tmp_path / "resumed" / "checkpoints" / "latest.pt"
     state = torch.load(path, weights_only=False)
     assert state["loop"]["update_sums"]  # the means still to log span the resume
