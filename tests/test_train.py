@@ -187,7 +187,8 @@ def test_a_checkpoint_without_per_metric_counts_resumes_as_before(tmp_path):
     path = tmp_path / "resumed" / "checkpoints" / "latest.pt"
     state = torch.load(path, weights_only=False)
     assert state["loop"]["update_sums"]  # the means still to log span the resume
-    del state["loop"]["update_counts"]
+    counts = state["loop"].pop("update_counts")
+    state["loop"]["update_count"] = max(counts.values())  # the one count such a checkpoint kept
     torch.save(state, path)
     assert train(config, tmp_path / "resumed", progress=False)
     assert deterministic(read_metrics(tmp_path / "full")) == deterministic(read_metrics(tmp_path / "resumed"))

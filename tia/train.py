@@ -61,9 +61,8 @@ class LoopState:
     last_eval_step: int = -1
     train_returns: list[float] = field(default_factory=list)  # since the last metrics line
     update_sums: dict[str, float] = field(default_factory=dict)  # since the last metrics line
-    update_count: int = 0
-    # Per metric, the updates that gave it: fewer than update_count for the actor's and value's while
-    # the pretraining leaves them out (agent.pretrain_actor, pretrain_value).
+    # Per metric, the updates since the last metrics line that gave it: fewer for the actor's and
+    # value's while the pretraining leaves them out (agent.pretrain_actor, pretrain_value).
     update_counts: dict[str, int] = field(default_factory=dict)
     metrics: list[dict[str, Any]] = field(default_factory=list)  # every metrics line so far
 
@@ -193,8 +192,9 @@ class Trainer:
             print(f"warning: {self.run_dir / CHECKPOINT} cannot be read; resuming from {path}", file=sys.stderr)
         self.agent.load_training_state(state["agent"])
         loop = state["loop"]
-        # A checkpoint of a learner before per-metric counts: every metric came from every update.
-        loop.setdefault("update_counts", dict.fromkeys(loop["update_sums"], loop["update_count"]))
+        # A checkpoint of a learner before per-metric counts kept one count: every metric came from every update.
+        count = loop.pop("update_count", 0)
+        loop.setdefault("update_counts", dict.fromkeys(loop["update_sums"], count))
         self.loop = LoopState(**loop)
         torch.set_rng_state(state["rng"]["torch"])
         if state["rng"].get("cuda") is not None and self.device.type == "cuda":
@@ -243,7 +243,6 @@ class Trainer:
                     sums[key] = torch.tensor(loop.update_sums.get(key, 0.0), dtype=torch.float64, device=self.device)
                 sums[key] += value.double()
                 loop.update_counts[key] = loop.update_counts.get(key, 0) + 1
-            loop.update_count += 1
             loop.updates += 1
             self.clock.updates += 1
             if loop.updates % 10 == 0:
@@ -288,7 +287,7 @@ class Trainer:
         line.update({k: v / loop.update_counts[k] for k, v in loop.update_sums.items()})
         line["time/wall"] = self.clock.run_wall_time(loop)
         line["time/updates_per_s"] = self.clock.updates_per_s()
-        loop.train_returns, loop.update_sums, loop.update_count, loop.update_counts = [], {}, 0, {}
+        loop.train_returns, loop.update_sums, loop.update_counts = [], {}, {}
         self._append(line)
 
     def _append(self, line: dict[str, Any]) -> None:
@@ -339,7 +338,7 @@ class Trainer:
         loop = self.loop
         if loop.last_eval_step != loop.env_steps:
             self.evaluate()
-        if loop.train_returns or loop.update_count:
+        if loop.train_returns or loop.update_counts:
             self.log()
         self.dump_media()
         self.checkpoint()
