@@ -22,6 +22,7 @@ run_dir: null
 device: auto
 threads: 0
 logger: none  # tensorboard: also write TensorBoard event files into the run directory
+stop_at: null  # an env step: stop there, checkpointed, to resume later (or branch: python -m tia.branch)
 # Speed options on a CUDA device (ignored on the CPU; tia/config.py CudaConfig).
 cuda:
   tf32: true

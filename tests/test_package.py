@@ -50,7 +50,7 @@ def test_the_wheel_ships_every_preset_and_the_paper_reference(installed):
     assert not any(n.startswith(("results/", "tests/", "pipeline/reference/mini")) for n in names)
 
 
-def test_console_scripts_train_evaluate_and_run_the_pipeline_outside_the_checkout(installed):
+def test_console_scripts_train_branch_evaluate_and_run_the_pipeline_outside_the_checkout(installed):
     where = run(installed, "python", "-c", "import tia; print(tia.__file__)")
     assert str(REPO) not in where.stdout and "site-packages" in where.stdout
     shown = run(installed, "tia-train", "method=tia", "--cfg", "job")
@@ -58,6 +58,10 @@ def test_console_scripts_train_evaluate_and_run_the_pipeline_outside_the_checkou
     tiny = ["budget=smoke", "budget.steps=750", "model.width=0.25", "agent.eval_samples=4", "threads=1"]
     trained = run(installed, "tia-train", *tiny, "run_dir=run")
     assert trained.returncode == 0, trained.stderr[-2000:]
+    stopped = run(installed, "tia-train", *tiny, "run_dir=part", "stop_at=500")
+    assert stopped.returncode == 0 and "stopped at a checkpoint" in stopped.stderr, stopped.stderr[-2000:]
+    branched = run(installed, "tia-branch", "run_dir=part", "out=branch", "reinit=value")
+    assert branched.returncode == 0 and "value re-drawn" in branched.stderr, branched.stderr[-2000:]
     evaluated = run(installed, "tia-evaluate", "run_dir=run", "episodes=1")
     assert evaluated.returncode == 0 and "over 1 episodes" in evaluated.stdout, evaluated.stderr[-2000:]
     listed = run(installed, "tia-pipeline", "list")

@@ -178,6 +178,18 @@ def test_interrupted_and_resumed_equals_uninterrupted(tmp_path, learner):
     assert [s["finished"] for s in sessions] == [False, True]
 
 
+def test_stop_at_stops_checkpointed_there_and_the_run_without_it_resumes_as_uninterrupted(tmp_path, capsys):
+    config = tiny_config()
+    train(config, tmp_path / "full", progress=False)
+    assert not train(tiny_config("stop_at=400"), tmp_path / "stopped", progress=False)  # the first boundary past it
+    assert "stopped at a checkpoint" in capsys.readouterr().err
+    state = torch.load(tmp_path / "stopped" / "checkpoints" / "latest.pt", weights_only=False)
+    assert state["loop"]["env_steps"] == 500
+    assert not (tmp_path / "stopped" / "DONE").exists()
+    assert train(config, tmp_path / "stopped", progress=False)
+    assert deterministic(read_metrics(tmp_path / "full")) == deterministic(read_metrics(tmp_path / "stopped"))
+
+
 def test_a_checkpoint_without_per_metric_counts_resumes_as_before(tmp_path):
     """A checkpoint written before LoopState counted updates per metric resumes, every metric's
     mean taken over every update as then."""

@@ -340,10 +340,13 @@ class Config:
     threads: int  # torch intra-op threads (0: torch's default); not part of the run's identity
     logger: Literal["none", "tensorboard"] = "none"  # tensorboard: event files too; not part of the identity
     cuda: CudaConfig = dataclasses.field(default_factory=CudaConfig)  # speed options on CUDA; not the identity
+    # Stop, checkpointed, at the first episode boundary at or past this env step (a later call without
+    # it resumes): a state to branch from (tia.branch); not part of the run's identity.
+    stop_at: int | None = None
 
 
 #: Keys that say where and how a run executes, not what it computes.
-EXECUTION_KEYS = ("run_dir", "device", "threads", "logger", "cuda")
+EXECUTION_KEYS = ("run_dir", "device", "threads", "logger", "cuda", "stop_at")
 #: Keys added after runs had been made, at the default that computes what those runs computed, bit
 #: for bit: at that default a key stays out of a run's identity, so that the runs keep their keys
 #: (and resume) and their committed results stay current.

@@ -11,6 +11,7 @@ Layout (the contract with the pipeline)::
     media/             reconstructions (recon_<env step>.npz and .png)
     tensorboard/       event files, with logger=tensorboard (metrics.jsonl stays the source of truth)
     evals/             evaluations made later by tia.evaluate (<name>.json)
+    branch.json        in a branch of another run (tia.branch): that run, the env step, what was replaced
     train.lock         flock held by the process training the run, so that no two do at once
     DONE               written last: the run is complete
 

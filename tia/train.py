@@ -7,7 +7,7 @@ episodes of the exploring policy, with ``pretrain`` updates at the first trainin
 ``train_steps`` updates every ``train_every`` env steps after it; ``eval_episodes`` deterministic
 episodes every ``eval_every`` env steps and once more at the end; a metrics line every
 ``log_every``; a checkpoint every ``checkpoint_every`` (at an episode boundary), at the end, and
-when ``should_stop`` asks for it.
+when ``should_stop`` asks for it or the run reaches ``stop_at``.
 """
 
 from __future__ import annotations
@@ -309,10 +309,10 @@ class Trainer:
 
     # ---- the run -------------------------------------------------------------------------------
     def run(self, should_stop: Callable[[], bool]) -> bool:
-        """Train to the end of the budget (True) or until ``should_stop`` (False, checkpointed)."""
-        loop, budget = self.loop, self.config.budget
+        """Train to the end of the budget (True) or until ``should_stop`` or ``stop_at`` (False, checkpointed)."""
+        loop, budget, stop_at = self.loop, self.config.budget, self.config.stop_at
         while loop.env_steps < budget.steps:
-            if should_stop():
+            if should_stop() or (stop_at is not None and loop.env_steps >= stop_at):
                 self.checkpoint()
                 self.provenance.end_session(loop.env_steps, loop.updates, False,
                                             self.clock.throughput(loop.env_steps))

@@ -1,0 +1,114 @@
+import json
+
+import pytest
+import torch
+
+from tests.conftest import tiny_config
+from tests.test_train import deterministic, tree
+from tia.agents.agent import Agent
+from tia.branch import branch, main
+from tia.config import ConfigError
+from tia.envs import make_env
+from tia.rundir import read_metrics
+from tia.train import Trainer, train
+
+
+@pytest.fixture
+def stopped(tmp_path):
+    """A TIA run stopped at 500 of its 750 env steps, and its config."""
+    config = tiny_config("method=tia", "env.distractors=1")
+    assert not train(tiny_config("method=tia", "env.distractors=1", "stop_at=500"), tmp_path / "run", progress=False)
+    return tmp_path / "run", config
+
+
+def checkpoint(run_dir):
+    return torch.load(run_dir / "checkpoints" / "latest.pt", weights_only=False)
+
+
+def group_weights(run_dir, config, name):
+    """The parameters of one optimiser group in a run's latest checkpoint."""
+    agent = agent_of(config)
+    agent.load_training_state(checkpoint(run_dir)["agent"])
+    return [p.detach().clone() for p in next(g for g in agent.groups if g.name == name).parameters()]
+
+
+def agent_of(config):
+    with make_env(config.env, config.seed) as env:
+        return Agent(config, env.observation_space.shape, env.action_space.shape[0])
+
+
+def adam_state(run_dir, name):
+    return checkpoint(run_dir)["agent"]["optimizers"][name]["state"]
+
+
+def same(a, b):
+    return len(a) == len(b) and all(torch.equal(x, y) for x, y in zip(a, b))
+
+
+def test_a_branch_with_nothing_replaced_trains_on_as_the_run_and_leaves_it_alone(stopped, tmp_path):
+    run, config = stopped
+    before = tree(run)
+    record = branch(run, tmp_path / "branch")
+    assert record["env_step"] == 500 and record["reinit"] == [] and record["reseed"] is None
+    assert json.loads((tmp_path / "branch" / "branch.json").read_text()) == record
+    assert train(config, tmp_path / "branch", progress=False)
+    assert tree(run) == before  # the branch links the run's replay episodes and never touches them
+    assert train(config, run, progress=False)
+    assert deterministic(read_metrics(tmp_path / "branch")) == deterministic(read_metrics(run))
+
+
+def test_reinit_draws_a_new_runs_weights_and_a_fresh_adam_state_for_that_part_alone(stopped, tmp_path):
+    run, config = stopped
+    branch(run, tmp_path / "branch", reinit=["value"], reset_optimizer=["actor"], seed=7)
+    (tmp_path / "seed7").mkdir()
+    new_run = Trainer(tiny_config("method=tia", "env.distractors=1", "seed=7"), tmp_path / "seed7", progress=False)
+    new_value = [p.detach() for p in next(g for g in new_run.agent.groups if g.name == "value").parameters()]
+    assert same(group_weights(tmp_path / "branch", config, "value"), new_value)
+    assert not same(group_weights(run, config, "value"), new_value)
+    for name in ("model", "distractor", "decode", "adversary", "actor"):
+        assert same(group_weights(tmp_path / "branch", config, name), group_weights(run, config, name)), name
+    assert adam_state(run, "value") and adam_state(run, "actor")
+    assert adam_state(tmp_path / "branch", "value") == {} and adam_state(tmp_path / "branch", "actor") == {}
+    assert adam_state(tmp_path / "branch", "model").keys() == adam_state(run, "model").keys()
+    assert train(config, tmp_path / "branch", progress=False)  # and it trains on
+    assert train(config, run, progress=False)
+    assert deterministic(read_metrics(tmp_path / "branch")) != deterministic(read_metrics(run))
+
+
+def test_reseed_gives_other_draws_from_the_same_state(stopped, tmp_path):
+    run, config = stopped
+    branch(run, tmp_path / "branch", reseed=5)
+    assert not torch.equal(checkpoint(tmp_path / "branch")["rng"]["torch"], checkpoint(run)["rng"]["torch"])
+    for name in ("model", "actor", "value"):
+        assert same(group_weights(tmp_path / "branch", config, name), group_weights(run, config, name))
+    assert train(config, tmp_path / "branch", progress=False)
+    assert train(config, run, progress=False)
+    assert deterministic(read_metrics(tmp_path / "branch")) != deterministic(read_metrics(run))
+
+
+def test_bad_branches_are_refused_with_what_to_do_before_anything_is_written(stopped, tmp_path, capsys):
+    run, config = stopped
+    with pytest.raises(ConfigError, match="unknown part 'critic' in 'reinit'; valid choices: model, distractor, "
+                                          "decode, adversary, actor, value"):
+        branch(run, tmp_path / "a", reinit=["critic"])
+    assert not (tmp_path / "a").exists()
+    assert main([f"run_dir={run}", f"out={tmp_path / 'a'}", "reset_optimizer=[actor,vlaue]"]) == 2
+    assert "unknown part 'vlaue' in 'reset_optimizer'" in capsys.readouterr().err
+    assert main([f"run_dir={run}"]) == 2
+    assert "give run_dir=<run> and out=<new folder>" in capsys.readouterr().err
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "notes.txt").write_text("mine")
+    with pytest.raises(ConfigError, match="is not empty"):
+        branch(run, tmp_path / "full")
+    assert train(config, run, progress=False)
+    with pytest.raises(ConfigError, match="is finished.*stop_at=<env step>"):
+        branch(run, tmp_path / "b")
+
+
+def test_the_command_line_branches_and_says_how_to_train_on(stopped, tmp_path, capsys):
+    run, _ = stopped
+    assert main([f"run_dir={run}", f"out={tmp_path / 'b'}", "reinit=[actor,value]", "seed=3", "reseed=4"]) == 0
+    err = capsys.readouterr().err
+    assert "at env step 500" in err and "actor re-drawn, value re-drawn, random state of seed 4" in err
+    record = json.loads((tmp_path / "b" / "branch.json").read_text())
+    assert record["reinit"] == ["actor", "value"] and record["seed"] == 3 and record["reseed"] == 4

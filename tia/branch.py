@@ -1,0 +1,150 @@
+"""Branch a run: a new run directory that resumes from a run's checkpoint with parts of the learner
+replaced, to ask what in a run's state decides its future (which part, re-drawn, changes it).
+
+    python -m tia.train <overrides> run_dir=runs/a stop_at=10250     # a checkpoint to branch from
+    python -m tia.branch run_dir=runs/a out=runs/a_value reinit=value [reset_optimizer=actor] [seed=1000]
+                         [reseed=<n>]
+    python -m tia.train <the same overrides> run_dir=runs/a_value     # trains the branch on
+
+A part is an optimiser group of the run's agent: ``model`` (for TIA the task model), TIA's
+``distractor``, ``decode`` and ``adversary``, and ``actor`` and ``value``. ``reinit`` gives a part
+the weights a new run with seed ``seed`` starts with, and a fresh Adam state; ``reset_optimizer``
+gives a part a fresh Adam state and keeps its weights. ``reseed`` replaces the run's random state
+(torch's generator and the replay sampler's) with that of seed ``reseed``: other draws from the same
+state. Everything else (the replay, the counters, the metrics so far, the rest of the weights and
+their Adam states) is the checkpoint's, so that a branch with nothing replaced trains on as the run
+itself would. The branch records what it changed in ``branch.json``; its ``config.yaml`` is the
+run's, so that the run's own command resumes it.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from tia.agents.agent import Agent
+from tia.config import ConfigError, from_dict, hydra_flags, parse_command_options
+from tia.envs import make_env
+from tia.rollout import REPLAY_SAMPLING, derive_seed
+from tia.rundir import (CHECKPOINT, CONFIG, METRICS, PROVENANCE, REPLAY, RunDirError, atomic_write_json, is_done,
+                        load_checkpoint, os_error_message, read_config, save_checkpoint)
+
+BRANCH = "branch.json"
+#: What a branch starts from besides its checkpoint: the run's files, the replay linked, not copied.
+COPIED = (CONFIG, PROVENANCE, METRICS)
+DEFAULT_SEED = 1000
+
+
+def build_agent(config_values: dict[str, Any]) -> Agent:
+    """An agent of the run's config on the CPU, for its env's observation and action spaces."""
+    config = from_dict(config_values)
+    with make_env(config.env, config.seed) as env:
+        return Agent(config, env.observation_space.shape, env.action_space.shape[0], "cpu")
+
+
+def _check_parts(names: list[str], valid: list[str], key: str) -> None:
+    for name in names:
+        if name not in valid:
+            raise ConfigError(f"unknown part '{name}' in '{key}'; valid choices: {', '.join(valid)}")
+
+
+def branch(run_dir: str | Path, out: str | Path, reinit: list[str] = (), reset_optimizer: list[str] = (),
+           seed: int = DEFAULT_SEED, reseed: int | None = None) -> dict[str, Any]:
+    """Write the branch of ``run_dir``'s latest checkpoint to ``out`` (see the module docstring);
+    returns what ``branch.json`` records."""
+    run_dir, out = Path(run_dir), Path(out)
+    config_values = read_config(run_dir)
+    if is_done(run_dir):
+        raise ConfigError(f"{run_dir} is finished: a branch of its last state would have nothing left to train; "
+                          "stop the run earlier (python -m tia.train ... stop_at=<env step>) and branch that")
+    if out.exists() and any(out.iterdir()):
+        raise ConfigError(f"{out} is not empty; a branch goes to a new folder")
+    loaded = load_checkpoint(run_dir, fallback=False)
+    if loaded is None:
+        raise RunDirError(f"{run_dir / CHECKPOINT} does not exist: the run has no state to branch from yet")
+    state = loaded[0]
+    agent = build_agent(config_values)
+    parts = [group.name for group in agent.groups]
+    _check_parts(list(reinit), parts, "reinit")
+    _check_parts(list(reset_optimizer), parts, "reset_optimizer")
+    agent.load_training_state(state["agent"])
+    with torch.random.fork_rng():  # the run's own generator is restored from the checkpoint anyway
+        torch.manual_seed(seed)
+        fresh = build_agent({**config_values, "seed": seed})
+    fresh_groups = {group.name: group for group in fresh.groups}
+    for group in agent.groups:
+        if group.name in reinit:
+            for module, new in zip(group.modules, fresh_groups[group.name].modules):
+                module.load_state_dict(new.state_dict())
+        if group.name in reinit or group.name in reset_optimizer:
+            agent.optimizers.adams[group.name].state.clear()
+    if "value" in reinit and hasattr(agent.behavior, "slow_value"):  # DreamerV2's target follows the new head
+        agent.behavior.slow_value.load_state_dict(agent.behavior.value.state_dict())
+    if reseed is not None:
+        state["rng"]["torch"] = torch.Generator().manual_seed(reseed).get_state()
+        state["rng"]["sampler"] = np.random.default_rng(derive_seed(reseed, REPLAY_SAMPLING)).bit_generator.state
+    state["agent"] = agent.training_state()
+
+    out.mkdir(parents=True, exist_ok=True)
+    for name in COPIED:
+        if (run_dir / name).exists():
+            shutil.copy2(run_dir / name, out / name)
+    (out / REPLAY).mkdir(exist_ok=True)
+    for episode in sorted((run_dir / REPLAY).iterdir()):
+        try:  # an episode file is written once and never changed: a link is a copy
+            os.link(episode, out / REPLAY / episode.name)
+        except OSError:
+            shutil.copy2(episode, out / REPLAY / episode.name)
+    save_checkpoint(out, state)
+    record = {"source": str(run_dir.resolve()), "env_step": state["loop"]["env_steps"],
+              "updates": state["loop"]["updates"], "reinit": list(reinit), "reset_optimizer": list(reset_optimizer),
+              "seed": seed if reinit else None, "reseed": reseed}
+    atomic_write_json(out / BRANCH, record)
+    return record
+
+
+OPTIONS = ("run_dir", "out", "reinit", "reset_optimizer", "seed", "reseed")
+
+
+def _names(value: str | None) -> list[str]:
+    return [name.strip() for name in (value or "").strip("[]").split(",") if name.strip()]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if any(a in ("-h", "--help") for a in args):
+        print(__doc__)
+        return 0
+    try:
+        args, _ = hydra_flags(args, "python -m tia.branch")
+        options, env_overrides = parse_command_options(args, OPTIONS, ("seed", "reseed"))
+        missing = [key for key in ("run_dir", "out") if key not in options]
+        if missing or env_overrides:
+            raise ConfigError("give run_dir=<run> and out=<new folder>" if missing
+                              else "a branch keeps its run's env; env.<key> is not an option here")
+        record = branch(options["run_dir"], options["out"], _names(options.get("reinit")),
+                        _names(options.get("reset_optimizer")), options.get("seed", DEFAULT_SEED),
+                        options.get("reseed"))
+    except (ConfigError, RunDirError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:
+        print(f"error: {os_error_message(error)}", file=sys.stderr)
+        return 2
+    changed = ", ".join([*(f"{p} re-drawn" for p in record["reinit"]),
+                         *(f"{p}'s Adam state fresh" for p in record["reset_optimizer"]),
+                         *([f"random state of seed {record['reseed']}"] if record["reseed"] is not None else [])])
+    print(f"branched {options['run_dir']} at env step {record['env_step']:,} into {options['out']}: "
+          f"{changed or 'nothing replaced'}; train it on with the run's command and run_dir={options['out']}",
+          file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
