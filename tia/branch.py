@@ -29,11 +29,12 @@ import numpy as np
 import torch
 
 from tia.agents.agent import Agent
-from tia.config import ConfigError, from_dict, hydra_flags, parse_command_options
+from tia.cli import run_command
+from tia.config import ConfigError, from_dict, parse_command_options
 from tia.envs import make_env
 from tia.rollout import REPLAY_SAMPLING, derive_seed
 from tia.rundir import (CHECKPOINT, CONFIG, METRICS, PROVENANCE, REPLAY, RunDirError, atomic_write_json, is_done,
-                        load_checkpoint, os_error_message, read_config, save_checkpoint)
+                        load_checkpoint, read_config, save_checkpoint)
 
 BRANCH = "branch.json"
 #: What a branch starts from besides its checkpoint: the run's files, the replay linked, not copied.
@@ -116,27 +117,14 @@ def _names(value: str | None) -> list[str]:
     return [name.strip() for name in (value or "").strip("[]").split(",") if name.strip()]
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if any(a in ("-h", "--help") for a in args):
-        print(__doc__)
-        return 0
-    try:
-        args, _ = hydra_flags(args, "python -m tia.branch")
-        options, env_overrides = parse_command_options(args, OPTIONS, ("seed", "reseed"))
-        missing = [key for key in ("run_dir", "out") if key not in options]
-        if missing or env_overrides:
-            raise ConfigError("give run_dir=<run> and out=<new folder>" if missing
-                              else "a branch keeps its run's env; env.<key> is not an option here")
-        record = branch(options["run_dir"], options["out"], _names(options.get("reinit")),
-                        _names(options.get("reset_optimizer")), options.get("seed", DEFAULT_SEED),
-                        options.get("reseed"))
-    except (ConfigError, RunDirError) as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    except OSError as error:
-        print(f"error: {os_error_message(error)}", file=sys.stderr)
-        return 2
+def _command(args: list[str], _show_config: bool) -> int:
+    options, env_overrides = parse_command_options(args, OPTIONS, ("seed", "reseed"))
+    missing = [key for key in ("run_dir", "out") if key not in options]
+    if missing or env_overrides:
+        raise ConfigError("give run_dir=<run> and out=<new folder>" if missing
+                          else "a branch keeps its run's env; env.<key> is not an option here")
+    record = branch(options["run_dir"], options["out"], _names(options.get("reinit")),
+                    _names(options.get("reset_optimizer")), options.get("seed", DEFAULT_SEED), options.get("reseed"))
     changed = ", ".join([*(f"{p} re-drawn" for p in record["reinit"]),
                          *(f"{p}'s Adam state fresh" for p in record["reset_optimizer"]),
                          *([f"random state of seed {record['reseed']}"] if record["reseed"] is not None else [])])
@@ -144,6 +132,10 @@ def main(argv: list[str] | None = None) -> int:
           f"{changed or 'nothing replaced'}; train it on with the run's command and run_dir={options['out']}",
           file=sys.stderr)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_command(argv, __doc__, "tia.branch", _command)
 
 
 if __name__ == "__main__":

@@ -34,14 +34,15 @@ import numpy as np
 import torch
 
 from tia.agents.agent import Agent
-from tia.config import (Config, ConfigError, EnvConfig, env_from_dict, env_preset, from_dict, hydra_flags, is_int,
+from tia.cli import run_command
+from tia.config import (Config, ConfigError, EnvConfig, env_from_dict, env_preset, from_dict, is_int,
                         parse_command_options, to_dict, without_neutral_defaults)
 from tia.envs import make_env
 from tia.envs.policies import SCRIPTED_POLICIES, Policy
 from tia.media import MEDIA_STEPS, write_reconstructions
 from tia.returns import mean_std
 from tia.rollout import EVALUATION_EPISODES, MEDIA_BATCHES, AgentPolicy, derive_seed, episode_return, run_episode
-from tia.rundir import EVALS, RunDirError, atomic_write_json, is_done, load_checkpoint, os_error_message, read_config
+from tia.rundir import EVALS, atomic_write_json, is_done, load_checkpoint, read_config
 from tia.train import select_device, to_batch
 
 
@@ -150,51 +151,43 @@ def _parse(args: list[str]) -> tuple[dict[str, Any], dict[str, Any]]:
     return options, env_overrides
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if any(a in ("-h", "--help") for a in args):
-        print(__doc__)
-        return 0
-    try:
-        args, _ = hydra_flags(args, "python -m tia.evaluate")
-        options, env_overrides = _parse(args)
-        episodes, episode_seed = options.get("episodes", 10), options.get("episode_seed", 0)
-        env_seed = options.get("env_seed")
-        _check_counts(episodes, episode_seed, env_seed)
-        if "run_dir" in options:
-            run_dir = options["run_dir"]
-            if "env" in options:
-                raise ConfigError("env=<preset> applies to policy=...; for a run, change keys with env.<key>=...")
-            media = options.get("media", 0)
-            config = _with_env(from_dict(read_config(run_dir)), env_overrides)
-            if not is_done(run_dir):
-                print(f"warning: {run_dir} is not finished; evaluating its last checkpoint", file=sys.stderr)
-            env_seed = config.seed if env_seed is None else env_seed
-            device = select_device(options.get("device", "auto"))
-            print(f"device: {device}", file=sys.stderr)
-            result = evaluate(run_dir, env_overrides, episodes, episode_seed, str(device), env_seed, media)
-            path = eval_file(run_dir, config.env, episodes, episode_seed, env_seed)
-            atomic_write_json(path, {"env": dataclasses.asdict(config.env), "episode_seed": episode_seed,
-                                     "env_seed": env_seed, **result.summary()})
-            print(f"wrote {path}", file=sys.stderr)
-            if result.reconstructions:
-                write_reconstructions(path.with_suffix(""), result.reconstructions)
-                print(f"wrote {path.with_suffix('.png')} and .npz", file=sys.stderr)
-        else:
-            if "media" in options:
-                raise ConfigError("media=<n> reconstructs with a run's world model; a scripted policy has none")
-            env_config = env_from_dict({**env_preset(options.get("env", "manyworld")), **env_overrides})
-            result = evaluate_policy(options["policy"], env_config, episodes, episode_seed, env_seed)
-    except (ConfigError, RunDirError, FileNotFoundError) as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    except OSError as error:
-        print(f"error: {os_error_message(error)}", file=sys.stderr)
-        return 2
+def _command(args: list[str], _show_config: bool) -> int:
+    options, env_overrides = _parse(args)
+    episodes, episode_seed = options.get("episodes", 10), options.get("episode_seed", 0)
+    env_seed = options.get("env_seed")
+    _check_counts(episodes, episode_seed, env_seed)
+    if "run_dir" in options:
+        run_dir = options["run_dir"]
+        if "env" in options:
+            raise ConfigError("env=<preset> applies to policy=...; for a run, change keys with env.<key>=...")
+        media = options.get("media", 0)
+        config = _with_env(from_dict(read_config(run_dir)), env_overrides)
+        if not is_done(run_dir):
+            print(f"warning: {run_dir} is not finished; evaluating its last checkpoint", file=sys.stderr)
+        env_seed = config.seed if env_seed is None else env_seed
+        device = select_device(options.get("device", "auto"))
+        print(f"device: {device}", file=sys.stderr)
+        result = evaluate(run_dir, env_overrides, episodes, episode_seed, str(device), env_seed, media)
+        path = eval_file(run_dir, config.env, episodes, episode_seed, env_seed)
+        atomic_write_json(path, {"env": dataclasses.asdict(config.env), "episode_seed": episode_seed,
+                                 "env_seed": env_seed, **result.summary()})
+        print(f"wrote {path}", file=sys.stderr)
+        if result.reconstructions:
+            write_reconstructions(path.with_suffix(""), result.reconstructions)
+            print(f"wrote {path.with_suffix('.png')} and .npz", file=sys.stderr)
+    else:
+        if "media" in options:
+            raise ConfigError("media=<n> reconstructs with a run's world model; a scripted policy has none")
+        env_config = env_from_dict({**env_preset(options.get("env", "manyworld")), **env_overrides})
+        result = evaluate_policy(options["policy"], env_config, episodes, episode_seed, env_seed)
     summary = result.summary()
     print(f"return {summary['mean']:.1f} +/- {summary['std']:.1f} (sample std) over {summary['episodes']} episodes: "
           + " ".join(f"{r:.1f}" for r in result.returns))
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_command(argv, __doc__, "tia.evaluate", _command)
 
 
 if __name__ == "__main__":

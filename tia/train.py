@@ -26,7 +26,8 @@ import yaml
 
 from tia.agents.agent import Agent, preprocess_obs
 from tia.agents.world_model import Batch
-from tia.config import (Config, ConfigError, DreamerV2Method, first_difference, from_dict, hydra_flags, identity, load,
+from tia.cli import run_command
+from tia.config import (Config, ConfigError, DreamerV2Method, first_difference, from_dict, identity, load,
                         next_threshold, to_dict)
 from tia.envs import make_env
 from tia.envs.policies import RandomPolicy
@@ -37,8 +38,8 @@ from tia.replay import Replay
 from tia.rollout import (EVAL_EPISODES, MEDIA_BATCHES, REPLAY_SAMPLING, TRAIN_EPISODES, AgentPolicy, derive_seed,
                          episode_return, run_episode)
 from tia.rundir import (CHECKPOINT, CONFIG, DONE, METRICS, REPLAY, TRAIN_LOCK, RunDirError, atomic_write_json,
-                        is_done, load_checkpoint, os_error_message, read_config, read_metrics, save_checkpoint,
-                        saved_at, training, write_metrics, write_yaml)
+                        is_done, load_checkpoint, read_config, read_metrics, save_checkpoint, saved_at, training,
+                        write_metrics, write_yaml)
 from tia.tensorboard_log import TensorBoardLog
 
 
@@ -414,28 +415,21 @@ def _repair_metrics(run_dir: Path) -> None:
         print(f"repaired {run_dir / METRICS} from {loaded[1]}", file=sys.stderr)
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if any(a in ("-h", "--help") for a in args):
-        print(__doc__)
+def _command(args: list[str], show_config: bool) -> int:
+    config = load(args)
+    if show_config:
+        print(yaml.safe_dump(to_dict(config), sort_keys=False), end="")
         return 0
     try:
-        args, show_config = hydra_flags(args, "python -m tia.train")
-        config = load(args)
-        if show_config:
-            print(yaml.safe_dump(to_dict(config), sort_keys=False), end="")
-            return 0
         train(config, progress=True)
-    except (ConfigError, RunDirError) as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    except OSError as error:
-        print(f"error: {os_error_message(error)}", file=sys.stderr)
-        return 2
     except FloatingPointError as error:
         print(f"error: the run diverged: {error}; it stays at its last checkpoint", file=sys.stderr)
         return 1
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_command(argv, __doc__, "tia.train", _command)
 
 
 if __name__ == "__main__":
