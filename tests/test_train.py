@@ -41,6 +41,8 @@ def test_a_run_directory_holds_the_contract(tmp_path, monkeypatch):
     provenance = json.loads((run / "provenance.json").read_text())
     assert provenance["parameters"]["world_model"] > 0 and provenance["sessions"][-1]["finished"]
     assert provenance["learner_version"] == "tia's own"
+    machine = provenance["sessions"][-1]["machine"]  # the CPU kind decides whether numbers repeat bit for bit
+    assert machine["cpu"] and machine["cpu_capability"] == torch.backends.cpu.get_cpu_capability()
     done = json.loads((run / "DONE").read_text())
     assert done["env_steps"] == 750 and done["updates"] > 0
     recon = np.load(sorted((run / "media").glob("recon_*.npz"))[-1])

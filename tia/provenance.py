@@ -53,9 +53,25 @@ def package_versions() -> dict[str, str | None]:
     return versions
 
 
+def cpu_name() -> str:
+    """The CPU's model name as ``lscpu`` prints it (Linux), else what the platform says."""
+    try:
+        with open("/proc/cpuinfo") as cpuinfo:
+            for line in cpuinfo:
+                if line.startswith("model name"):
+                    return line.partition(":")[2].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
 def machine() -> dict[str, Any]:
+    """Where a session ran. Runs repeat their numbers bit for bit only on the same kind of CPU: one
+    ``lscpu`` name has been seen with AVX2 and with AVX-512 (torch's ``cpu_capability``), whose
+    kernels round differently, so both are kept."""
     info: dict[str, Any] = {"host": socket.gethostname(), "platform": platform.platform(),
-                            "python": platform.python_version(), "cpus": os.cpu_count(),
+                            "python": platform.python_version(), "cpus": os.cpu_count(), "cpu": cpu_name(),
+                            "cpu_capability": torch.backends.cpu.get_cpu_capability(),
                             "torch_threads": torch.get_num_threads()}
     if torch.cuda.is_available():
         info["gpu"] = torch.cuda.get_device_name()
