@@ -2,8 +2,8 @@
 replaced, to ask what in a run's state decides its future (which part, re-drawn, changes it).
 
     python -m tia.train <overrides> run_dir=runs/a stop_at=10250     # a checkpoint to branch from
-    python -m tia.branch run_dir=runs/a out=runs/a_value reinit=value [reset_optimizer=actor] [seed=1000]
-                         [reseed=<n>]
+    python -m tia.branch run_dir=runs/a out=runs/a_value reinit=value [reset_optimizer=actor,value]
+                         [seed=1000] [reseed=<n>]
     python -m tia.train <the same overrides> run_dir=runs/a_value     # trains the branch on
 
 A part is an optimiser group of the run's agent: ``model`` (for TIA the task model), TIA's
@@ -135,7 +135,7 @@ def _command(args: list[str], _show_config: bool) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_command(argv, __doc__, "tia.branch", _command)
+    return run_command(argv, __doc__, "tia.branch", _command, lists=True)
 
 
 if __name__ == "__main__":

@@ -11,15 +11,17 @@ from tia.config import ConfigError, hydra_flags
 from tia.rundir import RunDirError, os_error_message
 
 
-def run_command(argv: list[str] | None, doc: str, command: str, body: Callable[[list[str], bool], int]) -> int:
+def run_command(argv: list[str] | None, doc: str, command: str, body: Callable[[list[str], bool], int],
+                lists: bool = False) -> int:
     """``body(overrides, show_config)``'s exit status, where ``show_config`` says ``--cfg job`` was given;
-    ``argv`` defaults to the process's arguments."""
+    ``argv`` defaults to the process's arguments. A command whose options take comma lists (``lists``)
+    lets them through; elsewhere a comma is a Hydra sweep, refused."""
     args = sys.argv[1:] if argv is None else argv
     if any(a in ("-h", "--help") for a in args):
         print(doc)
         return 0
     try:
-        return body(*hydra_flags(args, f"python -m {command}"))
+        return body(*hydra_flags(args, f"python -m {command}", refuse_sweeps=not lists))
     except (ConfigError, RunDirError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -734,10 +734,11 @@ def check_not_sweep(override: str) -> None:
         raise ConfigError(f"'{override}' is a sweep: {SWEEP_HINT}")
 
 
-def hydra_flags(args: list[str], command: str) -> tuple[list[str], bool]:
+def hydra_flags(args: list[str], command: str, refuse_sweeps: bool = True) -> tuple[list[str], bool]:
     """Hydra's command-line habits on a single-run command: ``--cfg job`` (print the resolved config
-    and exit) is supported; ``-m``/``--multirun`` and comma sweeps are refused with what to do instead.
-    Returns the remaining ``key=value`` overrides and whether ``--cfg job`` was given."""
+    and exit) is supported; ``-m``/``--multirun`` and (where ``refuse_sweeps``: a command whose
+    options take no comma lists) comma sweeps are refused with what to do instead. Returns the
+    remaining ``key=value`` overrides and whether ``--cfg job`` was given."""
     overrides, show = [], False
     rest = list(args)
     while rest:
@@ -752,7 +753,8 @@ def hydra_flags(args: list[str], command: str) -> tuple[list[str], bool]:
         elif arg.startswith("-"):
             raise ConfigError(f"unknown flag '{arg}'; {command} takes key=value overrides, --cfg job and --help")
         else:
-            check_not_sweep(arg)
+            if refuse_sweeps:
+                check_not_sweep(arg)
             overrides.append(arg)
     return overrides, show
 
