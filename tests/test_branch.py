@@ -5,10 +5,8 @@ import torch
 
 from tests.conftest import tiny_config
 from tests.test_train import deterministic, tree
-from tia.agents.agent import Agent
-from tia.branch import branch, main
-from tia.config import ConfigError
-from tia.envs import make_env
+from tia.branch import branch, build_agents, main
+from tia.config import ConfigError, to_dict
 from tia.rundir import read_metrics
 from tia.train import Trainer, train
 
@@ -27,14 +25,9 @@ def checkpoint(run_dir):
 
 def group_weights(run_dir, config, name):
     """The parameters of one optimiser group in a run's latest checkpoint."""
-    agent = agent_of(config)
+    agent, _ = build_agents(to_dict(config), config.seed)
     agent.load_training_state(checkpoint(run_dir)["agent"])
     return [p.detach().clone() for p in next(g for g in agent.groups if g.name == name).parameters()]
-
-
-def agent_of(config):
-    with make_env(config.env, config.seed) as env:
-        return Agent(config, env.observation_space.shape, env.action_space.shape[0])
 
 
 def adam_state(run_dir, name):

@@ -42,11 +42,18 @@ COPIED = (CONFIG, PROVENANCE, METRICS)
 DEFAULT_SEED = 1000
 
 
-def build_agent(config_values: dict[str, Any]) -> Agent:
-    """An agent of the run's config on the CPU, for its env's observation and action spaces."""
+def build_agents(config_values: dict[str, Any], seed: int) -> tuple[Agent, Agent]:
+    """Two agents of the run's config on the CPU, for its env's observation and action spaces: one to
+    load the checkpoint into, and one with the weights a new run of ``seed`` starts with (the
+    generator seeded as the trainer seeds it; building the env draws nothing from it)."""
     config = from_dict(config_values)
     with make_env(config.env, config.seed) as env:
-        return Agent(config, env.observation_space.shape, env.action_space.shape[0], "cpu")
+        spaces = env.observation_space.shape, env.action_space.shape[0]
+    agent = Agent(config, *spaces, "cpu")
+    with torch.random.fork_rng():  # the run's own generator is restored from the checkpoint anyway
+        torch.manual_seed(seed)
+        fresh = Agent(from_dict({**config_values, "seed": seed}), *spaces, "cpu")
+    return agent, fresh
 
 
 def _check_parts(names: list[str], valid: list[str], key: str) -> None:
@@ -70,14 +77,11 @@ def branch(run_dir: str | Path, out: str | Path, reinit: list[str] = (), reset_o
     if loaded is None:
         raise RunDirError(f"{run_dir / CHECKPOINT} does not exist: the run has no state to branch from yet")
     state = loaded[0]
-    agent = build_agent(config_values)
+    agent, fresh = build_agents(config_values, seed)
     parts = [group.name for group in agent.groups]
     _check_parts(list(reinit), parts, "reinit")
     _check_parts(list(reset_optimizer), parts, "reset_optimizer")
     agent.load_training_state(state["agent"])
-    with torch.random.fork_rng():  # the run's own generator is restored from the checkpoint anyway
-        torch.manual_seed(seed)
-        fresh = build_agent({**config_values, "seed": seed})
     fresh_groups = {group.name: group for group in fresh.groups}
     for group in agent.groups:
         if group.name in reinit:
