@@ -65,6 +65,7 @@ def test_a_key_at_its_neutral_default_leaves_the_identity_of_older_runs_unchange
     (["method=tia", "model=manyworld_tia", "method.lambda_os_warmup=-5"],
      "'method.lambda_os_warmup' must be 0 (none) or positive, got -5"),
     (["model.width_scale=0"], "'model.width_scale' must be positive, got 0"),
+    (["stop_at=0"], "'stop_at' must be positive, got 0"),
     (["env.distractor_colours=[yellow,red]"],
      "invalid value 'red' for 'env.distractor_colours[1]'; valid choices: yellow, green, purple, black"),
     (["env.distractor_colours=green"], "'env.distractor_colours' must be a list, got 'green'"),

@@ -121,7 +121,7 @@ def _names(value: str | None) -> list[str]:
     return [name.strip() for name in (value or "").strip("[]").split(",") if name.strip()]
 
 
-def _command(args: list[str], _show_config: bool) -> int:
+def _command(args: list[str]) -> int:
     options, env_overrides = parse_command_options(args, OPTIONS, ("seed", "reseed"))
     missing = [key for key in ("run_dir", "out") if key not in options]
     if missing or env_overrides:

@@ -449,6 +449,8 @@ def _check_consistency(config: Config) -> None:
                 "model.width_scale": config.model.width_scale}
     if isinstance(config.method, DreamerV2Method):
         positive["method.replay_capacity"] = config.method.replay_capacity
+    if config.stop_at is not None:
+        positive["stop_at"] = config.stop_at
     for key, value in positive.items():
         if value <= 0:
             raise ConfigError(f"'{key}' must be positive, got {value}")
@@ -734,16 +736,19 @@ def check_not_sweep(override: str) -> None:
         raise ConfigError(f"'{override}' is a sweep: {SWEEP_HINT}")
 
 
-def hydra_flags(args: list[str], command: str, refuse_sweeps: bool = True) -> tuple[list[str], bool]:
+def hydra_flags(args: list[str], command: str, refuse_sweeps: bool = True,
+                cfg: bool = True) -> tuple[list[str], bool]:
     """Hydra's command-line habits on a single-run command: ``--cfg job`` (print the resolved config
-    and exit) is supported; ``-m``/``--multirun`` and (where ``refuse_sweeps``: a command whose
-    options take no comma lists) comma sweeps are refused with what to do instead. Returns the
-    remaining ``key=value`` overrides and whether ``--cfg job`` was given."""
+    and exit) is supported where the command composes a config (``cfg``); ``-m``/``--multirun`` and
+    (where ``refuse_sweeps``: a command whose options take no comma lists) comma sweeps are refused
+    with what to do instead. Returns the remaining ``key=value`` overrides and whether ``--cfg job``
+    was given."""
     overrides, show = [], False
+    flags = "--cfg job and --help" if cfg else "--help (it composes no config for --cfg job to print)"
     rest = list(args)
     while rest:
         arg = rest.pop(0)
-        if arg in ("--cfg", "-c") or arg.startswith("--cfg="):
+        if cfg and (arg in ("--cfg", "-c") or arg.startswith("--cfg=")):
             value = arg.partition("=")[2] if "=" in arg else (rest.pop(0) if rest else None)
             if value != "job":
                 raise ConfigError(f"'{arg}' takes 'job' here (print the resolved config), got {value!r}")
@@ -751,7 +756,7 @@ def hydra_flags(args: list[str], command: str, refuse_sweeps: bool = True) -> tu
         elif arg in ("-m", "--multirun"):
             raise ConfigError(f"{command} has no '{arg}': {SWEEP_HINT}")
         elif arg.startswith("-"):
-            raise ConfigError(f"unknown flag '{arg}'; {command} takes key=value overrides, --cfg job and --help")
+            raise ConfigError(f"unknown flag '{arg}'; {command} takes key=value options and {flags}")
         else:
             if refuse_sweeps:
                 check_not_sweep(arg)

@@ -151,7 +151,7 @@ def _parse(args: list[str]) -> tuple[dict[str, Any], dict[str, Any]]:
     return options, env_overrides
 
 
-def _command(args: list[str], _show_config: bool) -> int:
+def _command(args: list[str]) -> int:
     options, env_overrides = _parse(args)
     episodes, episode_seed = options.get("episodes", 10), options.get("episode_seed", 0)
     env_seed = options.get("env_seed")

@@ -415,11 +415,13 @@ def _repair_metrics(run_dir: Path) -> None:
         print(f"repaired {run_dir / METRICS} from {loaded[1]}", file=sys.stderr)
 
 
-def _command(args: list[str], show_config: bool) -> int:
+def _show_config(args: list[str]) -> int:
+    print(yaml.safe_dump(to_dict(load(args)), sort_keys=False), end="")
+    return 0
+
+
+def _command(args: list[str]) -> int:
     config = load(args)
-    if show_config:
-        print(yaml.safe_dump(to_dict(config), sort_keys=False), end="")
-        return 0
     try:
         train(config, progress=True)
     except FloatingPointError as error:
@@ -429,7 +431,7 @@ def _command(args: list[str], show_config: bool) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_command(argv, __doc__, "tia.train", _command)
+    return run_command(argv, __doc__, "tia.train", _command, show_config=_show_config)
 
 
 if __name__ == "__main__":
