@@ -43,6 +43,18 @@ def _env_labels(env: dict[str, Any]) -> dict[str, Any]:
             "num_videos": env.get("num_videos"), "distractors": env.get("distractors")}
 
 
+def machine_label(session: dict[str, Any]) -> str | None:
+    """What computed one training session of a run (its provenance), in words: the GPU for a CUDA
+    session, else the CPU's name with torch's ``cpu_capability`` (one name has come with two
+    capabilities, whose kernels round differently); None where the session predates the CPU's record."""
+    info = session.get("machine", {})
+    if str(session.get("device", "cpu")).startswith("cuda") and info.get("gpu"):
+        return info["gpu"]
+    if not info.get("cpu"):
+        return None
+    return f"{info['cpu']} ({info['cpu_capability']})" if info.get("cpu_capability") else info["cpu"]
+
+
 def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[str, Any]]:
     """(long table, sources): sources says which run and evaluation fed which rows."""
     rows: list[dict[str, Any]] = []
@@ -55,10 +67,12 @@ def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[st
         labels = {**base, "cell": run.cell, **run.labels, "run": run.key, "stage": run.key}
         provenance = read_json(run_dir / PROVENANCE, RERUN_ADVICE)
         done = read_json(run_dir / DONE, RERUN_ADVICE)
+        machines = {machine_label(session) for session in provenance.get("sessions", [])} - {None}
         sources["runs"][run.key] = {"cell": run.cell, "seed": run.seed, "run_dir": str(run_dir),
                                     "config_sha256": provenance.get("config_sha256"),
                                     "git_commit": provenance.get("git_commit"),
                                     "learner_version": provenance.get("learner_version"),
+                                    "machines": sorted(machines),
                                     **{k: done.get(k) for k in ("wall_time_s", "updates", "env_steps")}}
         for line in read_metrics(run_dir):
             for metric, value in line.items():

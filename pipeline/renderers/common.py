@@ -59,8 +59,15 @@ def origin(experiment: Experiment, sources: dict[str, Any]) -> str:
     # A budget's width scale shrinks every model, the widths a figure's axis names included.
     scales = "".join(f"model widths x{scale:g}, " for scale in
                      sorted({run.config.model.width_scale for run in experiment.runs} - {1.0}))
+    # The same run key computes other numbers on another kind of CPU, so the machines are part of
+    # where a number came from (runs made before they were recorded name none).
+    recorded = [run["machines"] for run in sources.get("runs", {}).values() if run.get("machines")]
+    machines = sorted(set().union(*recorded))
+    unrecorded = len(sources.get("runs", {})) - len(recorded)
+    not_recorded = f" (not recorded for {unrecorded} run{'s' * (unrecorded != 1)})" if unrecorded else ""
+    trained_on = f", trained on {', '.join(machines)}{not_recorded}" if machines else ""
     return (f"experiment {experiment.output_name}, budget {experiment.budget}, seeds "
-            f"{', '.join(map(str, experiment.seeds))}, {scales}commit {', '.join(commits) or '-'}")
+            f"{', '.join(map(str, experiment.seeds))}, {scales}commit {', '.join(commits) or '-'}{trained_on}")
 
 
 def save_figure(ctx: Context, paper_id: str, figure, provenance: dict[str, Any]) -> list[Path]:

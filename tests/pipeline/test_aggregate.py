@@ -79,3 +79,21 @@ def test_rows_kept_from_the_aggregates_take_their_stages_place(store):
     store.eval_path(next(n for n in dag.build(experiment) if n.kind != TRAIN).key).unlink()
     write(experiment, store)
     assert {name: (long_csv.parent / name).read_bytes() for name in complete} == complete
+
+
+def test_the_sources_name_the_machines_that_trained_each_run(store):
+    experiment = load("mini_manyworld", ["budget=smoke"])
+    cpu = {"cpu": "AMD EPYC", "cpu_capability": "AVX512"}
+    sessions = [[{"device": "cpu", "machine": cpu}, {"device": "cpu", "machine": {**cpu, "host": "other"}}],
+                [{"device": "cpu", "machine": {}}, {"device": "cuda", "machine": {**cpu, "gpu": "NVIDIA H100"}}],
+                [{"device": "cpu", "machine": {"cpu": "Intel(R) Xeon(R) Processor"}}]]  # before cpu_capability
+    for run, its_sessions in zip(experiment.runs, sessions):
+        run_dir = store.run_dir(run.key)
+        run_dir.mkdir(parents=True)
+        (run_dir / "DONE").write_text("{}")
+        (run_dir / "provenance.json").write_text(json.dumps({"sessions": its_sessions}))
+        (run_dir / "metrics.jsonl").write_text(json.dumps({"env_step": 10, "eval/return": 5.0}) + "\n")
+    write(experiment, store)
+    runs = json.loads((store.experiment_dir(experiment.output_name) / "sources.json").read_text())["runs"]
+    assert [runs[run.key]["machines"] for run in experiment.runs[:3]] == [
+        ["AMD EPYC (AVX512)"], ["NVIDIA H100"], ["Intel(R) Xeon(R) Processor"]]

@@ -135,6 +135,18 @@ def test_an_outputs_origin_names_the_methods_each_commit_trained_when_there_are_
     assert origin(experiment, sources).endswith("commit aaaaaaa (Dreamer), bbbbbbb (TIA)")
 
 
+def test_an_outputs_origin_names_the_machines_that_trained_its_runs_where_they_were_recorded():
+    experiment = experiments.load("mini_manyworld")
+    keys = [run.key for run in experiment.runs]
+    unrecorded = {"runs": {key: {"git_commit": "aaaaaaa1"} for key in keys[:2]}}
+    assert origin(experiment, unrecorded).endswith("commit aaaaaaa")
+    sources = {"runs": {keys[0]: {"git_commit": "aaaaaaa1", "machines": ["AMD EPYC (AVX512)"]},
+                        keys[1]: {"git_commit": "aaaaaaa1", "machines": ["AMD EPYC (AVX2)", "AMD EPYC (AVX512)"]}}}
+    assert origin(experiment, sources).endswith("commit aaaaaaa, trained on AMD EPYC (AVX2), AMD EPYC (AVX512)")
+    sources["runs"][keys[2]] = {"git_commit": "aaaaaaa1"}
+    assert origin(experiment, sources).endswith("AMD EPYC (AVX512) (not recorded for 1 run)")
+
+
 def test_tables_and_figures_name_methods_and_policies_as_their_registries_do(monkeypatch):
     from tia.config import METHODS, MethodEntry
 
