@@ -4,7 +4,7 @@ import pytest
 
 from pipeline import experiments
 from tests.conftest import copy_configs, write_experiment
-from tia.bench import PRESETS, SIZES, main, preset_overrides
+from tia.bench import PRESETS, config_overrides, main, preset_overrides
 from tia.config import load
 
 
@@ -40,8 +40,7 @@ def test_every_preset_measures_its_experiments_schedule_learning_settings_and_si
     preset = PRESETS[name]
     runs = experiments.load(preset["experiment"], [f"budget={preset['budget']}"] if "budget" in preset else []).runs
     for method in sorted({run.config.method.name for run in runs}):
-        config = load([f"method={method}", f"model={preset['size']}_{method}", *SIZES[preset["size"]][0],
-                       *preset_overrides(name, method)])
+        config = load(config_overrides(method, preset["size"], preset_overrides(name, method)))
         for run in (r for r in runs if r.config.method.name == method):
             assert (run.config.budget, run.config.agent, run.config.model) == (config.budget, config.agent,
                                                                                 config.model)
@@ -75,11 +74,22 @@ def test_bench_measures_the_v2_methods_at_the_atari_size_and_skips_what_has_no_p
     assert result["collect_env_steps_per_s"] > 0  # Atari collection with the paper-size TIA-V2 policy
 
 
+def test_an_override_changes_what_every_configuration_measures(tmp_path):
+    path = tmp_path / "bench.json"
+    args = ["--preset", "mini", "--methods", "tia", "--repeats", "1", "--env-steps", "20", "--sections", "learner",
+            "--devices", "cpu", "--json", str(path)]
+    assert main([*args, "--override", "model=manyworld_tia"]) == 0
+    [result] = json.loads(path.read_text())
+    assert result["world_model_params"] < 300_000  # matched capacity, not the preset's Dreamer-size TIA (0.60 M)
+
+
 @pytest.mark.parametrize("flag, value, named", [("--methods", "dreamer,tai", "unknown method 'tai'"),
                                                 ("--sizes", "minecraft", "unknown size 'minecraft'"),
                                                 ("--sections", "updates", "unknown section 'updates'"),
                                                 ("--devices", "auto,gpu", "unknown device 'gpu'; valid choices: auto,"),
-                                                ("--batch", "50", "--batch '50' is not BxT")])
+                                                ("--batch", "50", "--batch '50' is not BxT"),
+                                                ("--override", "agent.free_nat=1",
+                                                 "unknown config key 'agent.free_nat'")])
 def test_bad_arguments_are_refused_with_the_valid_choices_before_anything_is_measured(capsys, flag, value, named):
     with pytest.raises(SystemExit) as exit_info:
         main([flag, value])

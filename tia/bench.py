@@ -14,6 +14,7 @@ its peak memory is its own.
     python -m tia.bench --sizes manyworld --methods dreamer,tia,inverse --batch 16x32 --repeats 5
     python -m tia.bench --preset mini   # the CPU miniature's exact settings (mini_manyworld's runs)
     python -m tia.bench --preset dmc_cpu   # a DMC run of paper_dmc budget=cpu (dmc_curves' settings)
+    python -m tia.bench --preset mini --methods tia --override model=manyworld_tia   # its TIA at matched capacity
 """
 
 from __future__ import annotations
@@ -65,6 +66,12 @@ def preset_overrides(name: str, method: str) -> list[str]:
     return [f"budget={budget}", *spec.get("overrides", []), *own, *(f"model={m}" for m in models)]
 
 
+def config_overrides(method: str, size: str, overrides: list[str]) -> list[str]:
+    """What a configuration measures: ``method`` at ``size``, then ``overrides`` (a preset's, the
+    command line's ``--override``)."""
+    return [f"method={method}", f"model={size}_{method}", *SIZES[size][0], *overrides]
+
+
 def matmul_gflops(device: str, repeats: int = 5) -> float:
     import torch
 
@@ -101,8 +108,8 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
     if threads:
         torch.set_num_threads(threads)
     retain_freed_memory()  # as the trainer does
-    size_overrides, obs_shape, action_dim = SIZES[size]
-    config = load([f"method={method}", f"model={size}_{method}", *size_overrides, *overrides])
+    _, obs_shape, action_dim = SIZES[size]
+    config = load(config_overrides(method, size, overrides))
     batch_size, length = batch or (config.budget.batch_size, config.budget.batch_length)
     torch.manual_seed(0)
     agent = Agent(config, obs_shape, action_dim, device)
@@ -316,10 +323,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", default=None, help="also write the results to this file")
     parser.add_argument("--sections", default=",".join(SECTIONS), help="learner, envs (DMC env throughput)")
     parser.add_argument("--env-agent-steps", type=int, default=300, help="timed steps per DMC env")
+    parser.add_argument("--override", action="append", default=[], metavar="KEY=VALUE",
+                        help="a config override of every configuration measured, after the preset's "
+                             "(e.g. model=manyworld_tia: TIA at matched capacity); repeatable")
     args = parser.parse_args(argv)
     methods, sizes, sections = args.methods.split(","), args.sizes.split(","), args.sections.split(",")
     devices = args.devices.split(",")
-    from tia.config import METHODS, config_dir
+    from tia.config import METHODS, ConfigError, config_dir, load
 
     for name, given, valid in (("method", methods, tuple(METHODS)), ("size", sizes, tuple(SIZES)),
                                ("section", sections, SECTIONS), ("device", devices, ("auto", "cpu", "cuda"))):
@@ -338,6 +348,13 @@ def main(argv: list[str] | None = None) -> int:
             preset_methods = {method: preset_overrides(args.preset, method) for method in methods}
         except ValueError as error:
             parser.error(str(error))
+    for method in methods:  # a bad override is named before any configuration is measured
+        for size in sizes:
+            if (config_dir() / "model" / f"{size}_{method}.yaml").is_file():
+                try:
+                    load(config_overrides(method, size, [*preset_methods.get(method, []), *args.override]))
+                except ConfigError as error:
+                    parser.error(f"{method} at the {size} size: {error}")
     import torch
 
     if "cuda" in devices and not torch.cuda.is_available():
@@ -355,7 +372,7 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"measuring {method} at the {size} size on {device} ...", file=sys.stderr, flush=True)
                     results.append(run_isolated(method=method, size=size, device=device, threads=args.threads,
                                                 batch=batch, repeats=args.repeats, env_steps=args.env_steps,
-                                                overrides=preset_methods.get(method, [])))
+                                                overrides=[*preset_methods.get(method, []), *args.override]))
         print(format_table(results))
     if "envs" in sections:
         print(env_table(args.env_agent_steps))
