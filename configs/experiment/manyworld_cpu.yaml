@@ -2,9 +2,10 @@ description: >-
   The paper's Table 4 and the ManyWorld panels of Figs. 6 (with Dreamer-Inverse), 8 and 5 on one
   2-core CPU: the miniature's settings at 27,500 env steps (its 22,500 stop where TIA takes off)
   with each of TIA's two models at Dreamer's size (2.3 times Dreamer's world model; the paper
-  matches them), 5 seeds per cell, 10-episode training-time evaluations. About 2.9 hours on the
-  2-core AMD EPYC of its committed run (335.2 CPU-job minutes of training, two jobs at a time, and
-  the evaluations), 96 minutes on a 2-core AMD EPYC with AVX-512 (179.1).
+  matches them), 5 seeds per cell, 10-episode training-time evaluations. 128.5 minutes on the
+  2-core AMD EPYC with AVX-512 of its committed run (242.8 CPU-job minutes of training, two jobs
+  at a time, and the evaluations), 96 minutes on a faster machine of that kind, about 2.9 hours on
+  an AMD EPYC of another kind.
 outputs: [table4, fig6, fig8, fig5]
 # The miniature's settings (one set for every method, chosen on seeds 100 and up; docs/manyworld_cpu.md
 # has the runs behind each choice) at 27,500 env steps instead of its 22,500, and TIA's model size:
