@@ -3,9 +3,10 @@
 Columns: experiment, cell, method, env, task, background, num_videos, distractors, lambda_radv,
 lambda_os, width, seed, run, stage (key of the stage that produced the row), source (train | eval |
 reference), eval (evaluation name), step (env steps), metric, value. Training curves come from
-each run's metrics.jsonl and final returns from the evaluation stages, both labelled by the run's
-*training* condition (``eval`` names the env it was evaluated on); reference policies (random,
-servo) appear with their policy as the method and the labels of the env they were evaluated on.
+each run's metrics.jsonl (with ``eval/return_std``, the std over the episodes of each training-time
+evaluation) and final returns from the evaluation stages, both labelled by the run's *training*
+condition (``eval`` names the env it was evaluated on); reference policies (random, servo) appear
+with their policy as the method and the labels of the env they were evaluated on.
 ``summary.csv`` condenses the final returns per cell (mean +/- std, interquartile mean with a
 bootstrap interval); ``sources.json`` maps every run and evaluation key to its files, config hash
 and code version; ``runs/<key>/media/`` keeps the last reconstructions of each cell's first seed,
@@ -75,6 +76,8 @@ def collect(experiment: Experiment, store: Store) -> tuple[pd.DataFrame, dict[st
                                     "machines": sorted(machines),
                                     **{k: done.get(k) for k in ("wall_time_s", "updates", "env_steps")}}
         for line in read_metrics(run_dir):
+            if "eval/returns" in line:  # a training-time evaluation's episodes: their spread (Fig. 6's noise)
+                line = {**line, "eval/return_std": mean_std(line["eval/returns"])[1]}
             for metric, value in line.items():
                 if metric in ("env_step", "updates") or not is_number(value):
                     continue

@@ -6,7 +6,9 @@
   and :func:`welch_interval`: the difference of their means with its confidence interval, which
   says how large a difference the seeds exclude where the test finds none;
 * :func:`iqm` and :func:`iqm_confidence_interval`: interquartile mean over runs, with a seeded
-  stratified bootstrap (runs resampled within each task) percentile interval.
+  stratified bootstrap (runs resampled within each task) percentile interval;
+* :func:`expected_range`: how far noise alone moves a flat curve over a number of evaluations
+  (Fig. 6's convergence check).
 """
 
 from __future__ import annotations
@@ -74,3 +76,16 @@ def iqm_confidence_interval(scores: dict[str, Sequence[float]], confidence: floa
     draws = scipy_stats.trim_mean(runs[index], 0.25, axis=1)  # (samples,)
     alpha = (1 - confidence) / 2
     return point, float(np.quantile(draws, alpha)), float(np.quantile(draws, 1 - alpha))
+
+
+def expected_range(points: int) -> float:
+    """The expected range (max - min) of ``points`` independent standard normal draws: the "d2"
+    constant of quality control (1.128 for 2 draws, 1.693 for 3), the integral over x of
+    1 - Phi(x)^n - (1 - Phi(x))^n."""
+    if points < 2:
+        return 0.0
+    from scipy import special
+
+    x = np.linspace(-12.0, 12.0, 24001)
+    cdf = special.ndtr(x)
+    return float(np.trapezoid(1 - cdf**points - (1 - cdf) ** points, x))

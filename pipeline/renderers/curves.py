@@ -18,6 +18,7 @@ from pipeline.renderers.claims import (ALPHA, FAILS, HOLDS, MIN_RUNS, NO_DATA, F
                                        paper_cell)
 from pipeline.renderers.common import (first_evaluation_returns, mean_band, method_colour, panel_key, policy_label,
                                        pyplot, save_figure, seaborn)
+from pipeline.stats import expected_range
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -102,11 +103,21 @@ STYLES = ("-", "--", ":", "-.")
 CONVERGED_MOVE = 0.05
 
 
+#: The spread of a training-time evaluation's episodes (the aggregate's, from the runs' eval/returns)
+#: and their number: what :func:`evaluation_noise` reads beside the eval/return curves.
+EPISODE_SPREAD, EPISODES = "eval/return_std", "eval/episodes"
+
+
+def _last_fifth(mean: pd.Series) -> pd.Series:
+    """A mean curve's evaluations at or after 80 % of its last step."""
+    return mean[mean.index >= 0.8 * mean.index.max()]
+
+
 def last_fifth_move(part: pd.DataFrame) -> float:
     """How far a curve's mean over seeds moves over the last fifth of training, as a share of its
     final value (inf when the final value is 0 and the curve still moves)."""
     mean = part.groupby("step")["value"].mean().sort_index()  # (evaluation steps,)
-    last = mean[mean.index >= 0.8 * mean.index.max()]
+    last = _last_fifth(mean)
     move = float(last.max() - last.min())
     final = abs(float(mean.iloc[-1]))
     return move / final if final else (0.0 if move == 0 else float("inf"))
@@ -124,6 +135,28 @@ def final_standard_error(part: pd.DataFrame) -> float | None:
     return float(last.std(ddof=1)) / math.sqrt(len(last)) / final
 
 
+def evaluation_noise(part: pd.DataFrame, spread: pd.DataFrame) -> float | None:
+    """The move over the last fifth of training that the scatter of evaluation episodes alone gives
+    a flat mean curve, on average, on :func:`last_fifth_move`'s scale: each of its k points, a mean
+    over seeds of evaluations of n_s episodes with spread std_s, has the standard error
+    sqrt(sum_s std_s^2 / n_s) / seeds, and k such points range over :func:`expected_range` (k) times
+    their root-mean-square error. A move well above it is the policy's. ``spread`` holds the
+    curve's runs' ``EPISODE_SPREAD`` and ``EPISODES`` rows; None where a point's runs lack them or
+    an evaluation had one episode (no spread), or the final value is 0."""
+    mean = part.groupby("step")["value"].mean().sort_index()  # (evaluation steps,)
+    last = _last_fifth(mean)
+    final = abs(float(mean.iloc[-1]))
+    wide = spread[spread["step"].isin(last.index)].pivot_table(index=["step", "run"], columns="metric",
+                                                               values="value")  # (step x run, 2)
+    points = part[part["step"].isin(last.index)].groupby("step")["run"].nunique()  # seeds per point
+    if not final or set(wide.columns) != {EPISODE_SPREAD, EPISODES} or wide.isna().any().any():
+        return None
+    if (wide[EPISODES] < 2).any() or not wide.groupby("step").size().reindex(points.index).equals(points):
+        return None
+    variance = (wide[EPISODE_SPREAD] ** 2 / wide[EPISODES]).groupby("step").sum() / points**2  # (k,)
+    return expected_range(len(last)) * math.sqrt(float(variance.mean())) / final
+
+
 def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, heading: str,
                  select: dict[str, Any] | None = None) -> list[Path]:
     """One panel per task (or distractor count), one curve per training condition; ``select`` keeps
@@ -134,30 +167,43 @@ def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, heading:
     keys = [k for k in _line_keys(frame) if k != key]  # the panel says it
     conditions = list(dict.fromkeys(tuple(map(str, v)) for v in frame[keys[1:]].itertuples(index=False)))
     fig, axes = panel_grid(len(panels))
+    spread = _select(ctx.frame[(ctx.frame["source"] == "train")
+                               & ctx.frame["metric"].isin([EPISODE_SPREAD, EPISODES])], select)
     provenance: dict[str, Any] = {"metric": metric, "select": select or {}, "panels": {}, "last_fifth_move": {},
-                                  "final_standard_error": {}}
+                                  "final_standard_error": {}, "evaluation_noise": {}}
     for ax, panel in zip(axes, panels):
         rows = frame[frame[key] == panel]
-        provenance["panels"][str(panel)], moves, errors = {}, {}, {}
+        provenance["panels"][str(panel)], moves, errors, noises = {}, {}, {}, {}
         for values, part in rows.groupby(keys, sort=False, dropna=False):
             label = _line_label(keys, values)
             style = STYLES[conditions.index(tuple(map(str, values[1:]))) % len(STYLES)]
             mean_band(ax, part, label, color=method_colour(values[0]), linestyle=style)
             provenance["panels"][str(panel)][label] = sorted(part["run"].dropna().unique().tolist())
             moves[label], errors[label] = last_fifth_move(part), final_standard_error(part)
+            noises[label] = evaluation_noise(part, spread[spread["run"].isin(part["run"])])
         provenance["last_fifth_move"][str(panel)] = moves
         provenance["final_standard_error"][str(panel)] = errors
+        provenance["evaluation_noise"][str(panel)] = noises
         ax.text(0.98, 0.02, "\n".join(f"{label}: {move:.0%}{' converged' if move < CONVERGED_MOVE else ''}"
-                                       f"{'' if errors[label] is None else f' (s.e. {errors[label]:.0%})'}"
-                                       for label, move in moves.items()),
+                                       f"{_bracket(errors[label], noises[label])}" for label, move in moves.items()),
                 transform=ax.transAxes, ha="right", va="bottom", fontsize=6, color="dimgrey")
         ax.set_title(f"{_panel_title(key, panel, rows)}; {_seeds(rows, keys)}", fontsize=9)
     finish_figure(fig, axes, "env steps", ylabel, f"{heading}: {_contents(frame, key)}")
     fig.text(0.5, -0.08, "Bottom right of each panel: how far each mean curve moves over the last fifth of "
              f"training, as a share of its final value (converged: under {CONVERGED_MOVE:.0%}), and in brackets "
-             "the standard error over seeds of that final value, on the same scale",
+             "the standard error over seeds of that final value and the move that the scatter of evaluation "
+             "episodes alone would give a flat curve (noise), on the same scale",
              ha="center", va="top", fontsize=7, color="dimgrey")
     return save_figure(ctx, paper_id, fig, provenance)
+
+
+def _bracket(error: float | None, noise: float | None) -> str:
+    parts = []
+    if error is not None:
+        parts.append(f"s.e. {error:.0%}")
+    if noise is not None:
+        parts.append(f"noise {noise:.0%}")
+    return f" ({'; '.join(parts)})" if parts else ""
 
 
 def _select(frame: pd.DataFrame, select: dict[str, Any] | None) -> pd.DataFrame:

@@ -97,3 +97,19 @@ def test_the_sources_name_the_machines_that_trained_each_run(store):
     runs = json.loads((store.experiment_dir(experiment.output_name) / "sources.json").read_text())["runs"]
     assert [runs[run.key]["machines"] for run in experiment.runs[:3]] == [
         ["AMD EPYC (AVX512)"], ["NVIDIA H100"], ["Intel(R) Xeon(R) Processor"]]
+
+
+def test_a_training_time_evaluation_keeps_the_spread_of_its_episodes(store):
+    # Fig. 6's convergence check sets a curve's move against the noise of its evaluations.
+    experiment = load("mini_manyworld", ["budget=smoke"])
+    run_dir = store.run_dir(experiment.runs[0].key)
+    run_dir.mkdir(parents=True)
+    for name in ("DONE", "provenance.json"):
+        (run_dir / name).write_text("{}")
+    lines = [{"env_step": 10, "eval/return": 2.0, "eval/returns": [1.0, 2.0, 3.0], "eval/episodes": 3},
+             {"env_step": 20, "train/return": 4.0}]
+    (run_dir / "metrics.jsonl").write_text("".join(json.dumps(line) + "\n" for line in lines))
+    long = pd.read_csv(write(experiment, store))
+    train = long[long["source"] == "train"].set_index(["step", "metric"])["value"]
+    assert train[(10, "eval/return_std")] == pytest.approx(mean_std([1.0, 2.0, 3.0])[1])
+    assert (20, "eval/return_std") not in train.index  # a line without an evaluation has none

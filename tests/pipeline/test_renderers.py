@@ -1,4 +1,5 @@
 import json
+import math
 
 import pandas as pd
 import pytest
@@ -8,8 +9,8 @@ from pipeline import experiments
 from pipeline.experiments import Evaluation, Experiment, Run
 from pipeline.renderers import RENDERERS, Context
 from pipeline.renderers.common import origin
-from pipeline.renderers.curves import final_standard_error, last_fifth_move
-from pipeline.stats import iqm_confidence_interval, welch_interval, welch_t_test
+from pipeline.renderers.curves import evaluation_noise, final_standard_error, last_fifth_move
+from pipeline.stats import expected_range, iqm_confidence_interval, welch_interval, welch_t_test
 from tia.config import load
 
 
@@ -110,6 +111,26 @@ def test_learning_curves_say_how_far_each_mean_curve_moves_over_the_last_fifth_o
     provenance = render(store, "fig6", frame)
     assert provenance["last_fifth_move"]["cheetah_run"] == {"Dreamer": 0.0, "TIA": 0.0}
     assert provenance["final_standard_error"]["cheetah_run"] == {"Dreamer": None, "TIA": None}  # one seed each
+
+
+def test_the_convergence_check_says_what_move_evaluation_noise_alone_gives(store):
+    steps = range(0, 1001, 100)  # the last fifth: 800, 900, 1000
+    part = pd.DataFrame([{"step": step, "value": 100.0, "run": run} for run in ("a", "b") for step in steps])
+    spread = pd.DataFrame([{"step": step, "run": run, "metric": metric, "value": value}
+                           for run, std in (("a", 30.0), ("b", 40.0)) for step in steps
+                           for metric, value in (("eval/return_std", std), ("eval/episodes", 10.0))])
+    # a point's standard error: sqrt(30^2 / 10 + 40^2 / 10) / 2 = 7.906; three points range over 1.693 of it
+    noise = evaluation_noise(part, spread)
+    assert noise == pytest.approx(expected_range(3) * math.sqrt((900 + 1600) / 10) / 2 / 100)
+    assert evaluation_noise(part, spread[spread["run"] == "a"]) is None  # a seed without its spread
+    one_episode = spread.assign(value=spread["value"].where(spread["metric"] != "eval/episodes", 1.0))
+    assert evaluation_noise(part, one_episode) is None  # one episode: no spread to measure
+    frame = curves({("dreamer", "none", 0): [900.0]})
+    frame = pd.concat([frame, frame.assign(metric="eval/return_std", value=50.0),
+                       frame.assign(metric="eval/episodes", value=25.0)])
+    provenance = render(store, "fig6", frame)  # one seed, evaluations at 1000 and 2000: the last fifth is 2000
+    assert provenance["evaluation_noise"]["cheetah_run"] == {"Dreamer": 0.0}  # one point does not range
+    assert provenance["last_fifth_move"]["cheetah_run"] == {"Dreamer": 0.0}  # its spread is not a curve
 
 
 def test_video_count_figures_split_by_count(store):

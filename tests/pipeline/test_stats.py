@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.stats import iqm, iqm_confidence_interval, welch_interval, welch_t_test
+from pipeline.stats import expected_range, iqm, iqm_confidence_interval, welch_interval, welch_t_test
 from tia.returns import mean_std
 
 
@@ -61,3 +61,12 @@ def test_the_bootstrap_interval_is_the_percentiles_of_each_resample_s_own_iqm():
         _, low, high = iqm_confidence_interval(scores, confidence, samples=300, seed=4)
         alpha = (1 - confidence) / 2
         assert (low, high) == (np.quantile(resamples, alpha), np.quantile(resamples, 1 - alpha))
+
+
+def test_the_expected_range_of_normal_draws():
+    # Two draws: E|X - Y| for X - Y ~ N(0, 2) is 2 / sqrt(pi); three and more: the tabled d2 constants.
+    assert expected_range(2) == pytest.approx(2 / math.sqrt(math.pi), abs=1e-6)
+    assert [round(expected_range(n), 3) for n in (3, 4, 5, 10)] == [1.693, 2.059, 2.326, 3.078]
+    assert expected_range(1) == 0.0
+    draws = np.random.default_rng(0).standard_normal((200_000, 3))
+    assert np.ptp(draws, axis=1).mean() == pytest.approx(expected_range(3), rel=0.01)
