@@ -184,7 +184,7 @@ def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, heading:
         provenance["last_fifth_move"][str(panel)] = moves
         provenance["final_standard_error"][str(panel)] = errors
         provenance["evaluation_noise"][str(panel)] = noises
-        ax.text(0.98, 0.02, "\n".join(f"{label}: {move:.0%}{' converged' if move < CONVERGED_MOVE else ''}"
+        ax.text(0.98, 0.02, "\n".join(f"{label}: {move:.1%}{' converged' if move < CONVERGED_MOVE else ''}"
                                        f"{_bracket(errors[label], noises[label])}" for label, move in moves.items()),
                 transform=ax.transAxes, ha="right", va="bottom", fontsize=6, color="dimgrey")
         ax.set_title(f"{_panel_title(key, panel, rows)}; {_seeds(rows, keys)}", fontsize=9)
@@ -200,9 +200,9 @@ def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, heading:
 def _bracket(error: float | None, noise: float | None) -> str:
     parts = []
     if error is not None:
-        parts.append(f"s.e. {error:.0%}")
+        parts.append(f"s.e. {error:.1%}")
     if noise is not None:
-        parts.append(f"noise {noise:.0%}")
+        parts.append(f"noise {noise:.1%}")
     return f" ({'; '.join(parts)})" if parts else ""
 
 
