@@ -64,12 +64,16 @@ def test_the_numbers_trace_back_to_one_run_of_the_configured_experiment():
         assert cell["values"] == pytest.approx([final[(run, evaluation)] for run in cell["runs"]]), name
 
 
-def test_fig6_shows_how_far_every_curve_moves_over_the_last_fifth():
+def test_fig6_shows_how_far_every_curve_moves_over_the_last_fifth_and_how_far_noise_alone_would():
     moves = json.loads((FIGURES / "manyworld_cpu" / "fig6.json").read_text())["last_fifth_move"]
     assert {panel: sorted(curves) for panel, curves in moves.items()} == {
         "0": ["Dreamer"], "1": ["Dreamer", "Dreamer-Inverse", "TIA (λRadv 600)"],
         "2": ["Dreamer", "Dreamer-Inverse", "TIA (λRadv 150)"]}
     assert all(math.isfinite(move) for curves in moves.values() for move in curves.values())
+    noise = json.loads((FIGURES / "manyworld_cpu" / "fig6.json").read_text())["evaluation_noise"]
+    assert {panel: sorted(curves) for panel, curves in noise.items()} == {
+        panel: sorted(curves) for panel, curves in moves.items()}
+    assert all(0 < value < 1 for curves in noise.values() for value in curves.values())  # every run kept its spread
 
 
 def test_fig12_shows_tia_with_table_2s_lambdas_and_both_failure_types():
