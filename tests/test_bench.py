@@ -61,6 +61,13 @@ def test_a_preset_refuses_an_experiment_whose_cells_of_one_method_name_two_model
     assert "name several models" in err and "measuring" not in err
 
 
+def test_a_preset_refuses_an_experiment_that_extends_another(monkeypatch):
+    # manyworld_cpu extends mini_manyworld: read alone, its file would measure neither's settings.
+    monkeypatch.setitem(PRESETS, "fidelity", {"experiment": "manyworld_cpu", "size": "manyworld", "threads": 1})
+    with pytest.raises(ValueError, match="experiment manyworld_cpu extends mini_manyworld"):
+        preset_overrides("fidelity", "dreamer")
+
+
 def test_bench_measures_the_v2_methods_at_the_atari_size_and_skips_what_has_no_preset(capsys, tmp_path):
     path = tmp_path / "bench.json"
     assert main(["--sizes", "atari", "--methods", "dreamer,tia_v2", "--batch", "2x8", "--repeats", "1",

@@ -56,6 +56,9 @@ def preset_overrides(name: str, method: str) -> list[str]:
 
     experiment = PRESETS[name]["experiment"]
     spec = yaml.safe_load((config_dir() / "experiment" / f"{experiment}.yaml").read_text())
+    if "extends" in spec:  # its settings are the pipeline's to merge (tia does not import pipeline)
+        raise ValueError(f"preset '{name}': experiment {experiment} extends {spec['extends']}, whose settings a "
+                         f"preset does not merge; name an experiment without 'extends:'")
     budget = PRESETS[name].get("budget", spec.get("budget", "paper"))
     own = ((spec.get("budgets") or {}).get(budget) or {}).get("overrides", [])
     cells = [cell for cell in spec.get("cells", []) if cell.get("method") == method]
