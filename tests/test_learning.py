@@ -1,7 +1,7 @@
 """Learning test: two of the miniature's own runs (seed 0 of Dreamer without distractors and of TIA
 with 1), trained at its settings and budget, beat the random policy on the same env by a clear
 margin. They are runs of the committed miniature (same keys), so its committed aggregates say what
-they reached on the machine that made them: 217.8 and 215.4 in-domain, the random policy 92.4."""
+they reached on the machine that made them: 221.2 and 223.1 in-domain, the random policy 92.4."""
 
 import json
 

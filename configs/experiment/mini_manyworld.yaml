@@ -2,7 +2,7 @@ description: >-
   CPU miniature of the paper's Table 4 (ManyWorld: Dreamer trained with 0/1/2 distractors, TIA with
   1/2, evaluated in-domain and with 3 distractors), with the ManyWorld panels of Fig. 6, Fig. 8 and
   the ManyWorld panel of Fig. 5, with each of TIA's two models at Dreamer's size as in manyworld_cpu.
-  About 42 minutes on a 2-core AMD EPYC.
+  About 38 minutes on a 2-core AMD EPYC with AVX-512 (42 on one of another kind).
 outputs: [table4, fig6, fig8, fig5]
 budget: mini
 seeds: [0, 1]
