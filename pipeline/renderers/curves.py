@@ -108,18 +108,18 @@ CONVERGED_MOVE = 0.05
 EPISODE_SPREAD, EPISODES = "eval/return_std", "eval/episodes"
 
 
-def _last_fifth(mean: pd.Series) -> pd.Series:
-    """A mean curve's evaluations at or after 80 % of its last step."""
-    return mean[mean.index >= 0.8 * mean.index.max()]
+def _last_fifth(part: pd.DataFrame) -> tuple[pd.Series, float]:
+    """A curve's mean over seeds at its evaluations at or after 80 % of its last step, and the
+    absolute value of its final mean."""
+    mean = part.groupby("step")["value"].mean().sort_index()  # (evaluation steps,)
+    return mean[mean.index >= 0.8 * mean.index.max()], abs(float(mean.iloc[-1]))
 
 
 def last_fifth_move(part: pd.DataFrame) -> float:
     """How far a curve's mean over seeds moves over the last fifth of training, as a share of its
     final value (inf when the final value is 0 and the curve still moves)."""
-    mean = part.groupby("step")["value"].mean().sort_index()  # (evaluation steps,)
-    last = _last_fifth(mean)
+    last, final = _last_fifth(part)
     move = float(last.max() - last.min())
-    final = abs(float(mean.iloc[-1]))
     return move / final if final else (0.0 if move == 0 else float("inf"))
 
 
@@ -143,9 +143,7 @@ def evaluation_noise(part: pd.DataFrame, spread: pd.DataFrame) -> float | None:
     their root-mean-square error. A move well above it is the policy's. ``spread`` holds the
     curve's runs' ``EPISODE_SPREAD`` and ``EPISODES`` rows; None where a point's runs lack them or
     an evaluation had one episode (no spread), or the final value is 0."""
-    mean = part.groupby("step")["value"].mean().sort_index()  # (evaluation steps,)
-    last = _last_fifth(mean)
-    final = abs(float(mean.iloc[-1]))
+    last, final = _last_fifth(part)
     wide = spread[spread["step"].isin(last.index)].pivot_table(index=["step", "run"], columns="metric",
                                                                values="value")  # (step x run, 2)
     points = part[part["step"].isin(last.index)].groupby("step")["run"].nunique()  # seeds per point
