@@ -145,10 +145,7 @@ def _measure(method: str, size: str, device: str, threads: int, batch: tuple[int
         post, _ = wm.compute_gradients(data, agent.optimizers, 0)
         _sync(device)
         t1 = time.perf_counter()
-        start = agent.behavior.start_states(post)
-        if config.agent.imagine_starts:
-            start = start.map(lambda x: x[:config.agent.imagine_starts])
-        agent.behavior.compute_gradients(wm, start, 0)
+        agent.behavior.compute_gradients(wm, agent.imagination_start_states(post), 0)
         _sync(device)
         t2 = time.perf_counter()
         agent.apply_gradients()

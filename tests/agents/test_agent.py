@@ -34,6 +34,20 @@ def test_all_gradients_are_taken_before_any_parameter_moves(method):
                                               if k.startswith("world_model.")})
 
 
+@pytest.mark.parametrize("starts", [0, 4])
+def test_imagination_starts_from_every_posterior_state_or_a_random_subset_of_them(starts):
+    agent = small_agent("dreamer", f"agent.imagine_starts={starts}")
+    post, _ = agent.world_model.compute_gradients(random_batch(batch=3, length=6), agent.optimizers, 0)
+    every = agent.behavior.start_states(post).deter  # (3 * 6, D)
+    torch.manual_seed(1)
+    start = agent.imagination_start_states(post).deter
+    assert start.shape == (starts or 3 * 6, every.shape[1])
+    rows = [int(torch.nonzero((every == row).all(1))[0]) for row in start]  # each a state of the batch, once
+    assert len(set(rows)) == len(start)
+    torch.manual_seed(2)
+    assert starts == 0 or not torch.equal(agent.imagination_start_states(post).deter, start)
+
+
 @pytest.mark.parametrize("method", ["dreamer", "tia", "inverse"])
 def test_same_seed_same_update(method):
     results = []

@@ -83,13 +83,19 @@ class Agent(nn.Module):
         self.optimizers.zero_grad()
         post, metrics = self.world_model.compute_gradients(batch, self.optimizers, env_steps)
         if not skip >= set(BEHAVIOR_GROUPS):
-            start = self.behavior.start_states(post)  # (N, *)
-            starts = self.config.agent.imagine_starts
-            if starts:
-                keep = torch.randperm(start.deter.shape[0], device=start.deter.device)[:starts]
-                start = start.map(lambda x: x[keep])
-            metrics.update(self.behavior.compute_gradients(self.world_model, start, env_steps))
+            metrics.update(self.behavior.compute_gradients(self.world_model, self.imagination_start_states(post),
+                                                           env_steps))
         return {k: v.detach().float() for k, v in metrics.items()}
+
+    def imagination_start_states(self, post: State) -> State:
+        """The states imagination starts from, (N, *): the behaviour learner's start states of the
+        posterior ``post``, or ``imagine_starts`` of them drawn at random."""
+        start = self.behavior.start_states(post)  # (N, *)
+        starts = self.config.agent.imagine_starts
+        if starts:
+            keep = torch.randperm(start.deter.shape[0], device=start.deter.device)[:starts]
+            start = start.map(lambda x: x[keep])
+        return start
 
     def apply_gradients(self, skip: frozenset[str] = frozenset()) -> dict[str, torch.Tensor]:
         """One step of every outer group but those in ``skip``."""
