@@ -79,6 +79,21 @@ def test_reseed_gives_other_draws_from_the_same_state(stopped, tmp_path):
     assert deterministic(read_metrics(tmp_path / "branch")) != deterministic(read_metrics(run))
 
 
+def test_a_branch_may_change_how_the_agent_learns_and_trains_on_with_the_changed_command(stopped, tmp_path):
+    run, config = stopped
+    record = branch(run, tmp_path / "branch", agent={"imagine_starts": 4, "actor_lr": 1e-3})
+    assert record["agent"] == {"imagine_starts": 4, "actor_lr": 1e-3}
+    with pytest.raises(ConfigError, match="holds a different run .'agent.actor_lr'"):  # the run's command alone
+        train(config, tmp_path / "branch", progress=False)
+    changed = tiny_config("method=tia", "env.distractors=1", "agent.imagine_starts=4", "agent.actor_lr=1e-3")
+    trainer = Trainer(changed, tmp_path / "branch", progress=False)
+    assert trainer.agent.optimizers.adams["actor"].param_groups[0]["lr"] == 1e-3
+    assert adam_state(tmp_path / "branch", "actor").keys() == adam_state(run, "actor").keys()
+    assert train(changed, tmp_path / "branch", progress=False)
+    assert train(config, run, progress=False)
+    assert deterministic(read_metrics(tmp_path / "branch")) != deterministic(read_metrics(run))
+
+
 def test_bad_branches_are_refused_with_what_to_do_before_anything_is_written(stopped, tmp_path, capsys):
     run, config = stopped
     with pytest.raises(ConfigError, match="unknown part 'critic' in 'reinit'; valid choices: model, distractor, "
@@ -89,6 +104,10 @@ def test_bad_branches_are_refused_with_what_to_do_before_anything_is_written(sto
     assert "unknown part 'vlaue' in 'reset_optimizer'" in capsys.readouterr().err
     assert main([f"run_dir={run}"]) == 2
     assert "give run_dir=<run> and out=<new folder>" in capsys.readouterr().err
+    assert main([f"run_dir={run}", f"out={tmp_path / 'a'}", "agent.imagine_strats=4"]) == 2
+    assert "unknown config key 'agent.imagine_strats'; valid keys: model_lr" in capsys.readouterr().err
+    assert main([f"run_dir={run}", f"out={tmp_path / 'a'}", "agent.imagine_starts"]) == 2
+    assert "expected agent.<key>=<value>, got 'agent.imagine_starts'" in capsys.readouterr().err
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "notes.txt").write_text("mine")
     with pytest.raises(ConfigError, match="is not empty"):
@@ -100,8 +119,11 @@ def test_bad_branches_are_refused_with_what_to_do_before_anything_is_written(sto
 
 def test_the_command_line_branches_and_says_how_to_train_on(stopped, tmp_path, capsys):
     run, _ = stopped
-    assert main([f"run_dir={run}", f"out={tmp_path / 'b'}", "reinit=actor,value", "seed=3", "reseed=4"]) == 0
+    assert main([f"run_dir={run}", f"out={tmp_path / 'b'}", "reinit=actor,value", "seed=3", "reseed=4",
+                 "agent.imagine_starts=4"]) == 0
     err = capsys.readouterr().err
     assert "at env step 500" in err and "actor re-drawn, value re-drawn, random state of seed 4" in err
+    assert f"the run's command agent.imagine_starts=4 and run_dir={tmp_path / 'b'}" in err
     record = json.loads((tmp_path / "b" / "branch.json").read_text())
     assert record["reinit"] == ["actor", "value"] and record["seed"] == 3 and record["reseed"] == 4
+    assert record["agent"] == {"imagine_starts": 4}

@@ -3,7 +3,7 @@ replaced, to ask what in a run's state decides its future (which part, re-drawn,
 
     python -m tia.train <overrides> run_dir=runs/a stop_at=10250     # a checkpoint to branch from
     python -m tia.branch run_dir=runs/a out=runs/a_value reinit=value [reset_optimizer=actor,value]
-                         [seed=1000] [reseed=<n>]
+                         [seed=1000] [reseed=<n>] [agent.<key>=<value> ...]
     python -m tia.train <the same overrides> run_dir=runs/a_value     # trains the branch on
 
 A part is an optimiser group of the run's agent: ``model`` (for TIA the task model), TIA's
@@ -11,10 +11,13 @@ A part is an optimiser group of the run's agent: ``model`` (for TIA the task mod
 the weights a new run with seed ``seed`` starts with, and a fresh Adam state; ``reset_optimizer``
 gives a part a fresh Adam state and keeps its weights. ``reseed`` replaces the run's random state
 (torch's generator and the replay sampler's) with that of seed ``reseed``: other draws from the same
-state. Everything else (the replay, the counters, the metrics so far, the rest of the weights and
-their Adam states) is the checkpoint's, so that a branch with nothing replaced trains on as the run
-itself would. The branch records what it changed in ``branch.json``; its ``config.yaml`` is the
-run's, so that the run's own command resumes it.
+state. ``agent.<key>=<value>`` changes how the agent learns from here on (``agent.imagine_starts=256``,
+``agent.actor_lr=4e-5``: any key of the config's agent section; a re-drawn part is drawn with the
+changed settings). Everything else (the replay, the counters, the metrics so far, the rest of the
+weights and their Adam states) is the checkpoint's, so that a branch with nothing replaced trains on
+as the run itself would. The branch records what it changed in ``branch.json``; its ``config.yaml``
+is the run's with the agent's changes, so that the run's own command, with those changes added,
+resumes it.
 """
 
 from __future__ import annotations
@@ -27,18 +30,21 @@ from typing import Any
 
 import numpy as np
 import torch
+import yaml
 
 from tia.agents.agent import Agent
 from tia.cli import run_command
-from tia.config import ConfigError, from_dict, parse_command_options
+from tia.config import ConfigError, from_dict, parse_command_options, to_dict
 from tia.envs import make_env
 from tia.rollout import REPLAY_SAMPLING, derive_seed
 from tia.rundir import (CHECKPOINT, CONFIG, METRICS, PROVENANCE, REPLAY, RunDirError, atomic_write_json, is_done,
-                        load_checkpoint, read_config, save_checkpoint)
+                        load_checkpoint, read_config, save_checkpoint, write_yaml)
 
 BRANCH = "branch.json"
-#: What a branch starts from besides its checkpoint: the run's files, the replay linked, not copied.
-COPIED = (CONFIG, PROVENANCE, METRICS)
+#: What a branch starts from besides its checkpoint and config: the run's files, the replay linked, not copied.
+COPIED = (PROVENANCE, METRICS)
+#: The config section a branch may change (``agent.<key>=<value>``).
+CHANGEABLE = "agent"
 DEFAULT_SEED = 1000
 
 
@@ -63,11 +69,13 @@ def _check_parts(names: list[str], valid: list[str], key: str) -> None:
 
 
 def branch(run_dir: str | Path, out: str | Path, reinit: list[str] = (), reset_optimizer: list[str] = (),
-           seed: int = DEFAULT_SEED, reseed: int | None = None) -> dict[str, Any]:
-    """Write the branch of ``run_dir``'s latest checkpoint to ``out`` (see the module docstring);
-    returns what ``branch.json`` records."""
+           seed: int = DEFAULT_SEED, reseed: int | None = None, agent: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Write the branch of ``run_dir``'s latest checkpoint to ``out`` (see the module docstring), with
+    the agent settings ``agent`` changed; returns what ``branch.json`` records."""
     run_dir, out = Path(run_dir), Path(out)
     config_values = read_config(run_dir)
+    agent = dict(agent or {})
+    config_values = {**config_values, CHANGEABLE: {**config_values[CHANGEABLE], **agent}}
     if is_done(run_dir):
         raise ConfigError(f"{run_dir} is finished: a branch of its last state would have nothing left to train; "
                           "stop the run earlier (python -m tia.train ... stop_at=<env step>) and branch that")
@@ -77,26 +85,27 @@ def branch(run_dir: str | Path, out: str | Path, reinit: list[str] = (), reset_o
     if loaded is None:
         raise RunDirError(f"{run_dir / CHECKPOINT} does not exist: the run has no state to branch from yet")
     state = loaded[0]
-    agent, fresh = build_agents(config_values, seed)
-    parts = [group.name for group in agent.groups]
+    learner, fresh = build_agents(config_values, seed)  # the agent keys are checked here, before anything is written
+    parts = [group.name for group in learner.groups]
     _check_parts(list(reinit), parts, "reinit")
     _check_parts(list(reset_optimizer), parts, "reset_optimizer")
-    agent.load_training_state(state["agent"])
+    learner.load_training_state(state["agent"])
     fresh_groups = {group.name: group for group in fresh.groups}
-    for group in agent.groups:
+    for group in learner.groups:
         if group.name in reinit:
             for module, new in zip(group.modules, fresh_groups[group.name].modules):
                 module.load_state_dict(new.state_dict())
         if group.name in reinit or group.name in reset_optimizer:
-            agent.optimizers.adams[group.name].state.clear()
-    if "value" in reinit and hasattr(agent.behavior, "slow_value"):  # DreamerV2's target follows the new head
-        agent.behavior.slow_value.load_state_dict(agent.behavior.value.state_dict())
+            learner.optimizers.adams[group.name].state.clear()
+    if "value" in reinit and hasattr(learner.behavior, "slow_value"):  # DreamerV2's target follows the new head
+        learner.behavior.slow_value.load_state_dict(learner.behavior.value.state_dict())
     if reseed is not None:
         state["rng"]["torch"] = torch.Generator().manual_seed(reseed).get_state()
         state["rng"]["sampler"] = np.random.default_rng(derive_seed(reseed, REPLAY_SAMPLING)).bit_generator.state
-    state["agent"] = agent.training_state()
+    state["agent"] = learner.training_state()
 
     out.mkdir(parents=True, exist_ok=True)
+    write_yaml(out / CONFIG, to_dict(from_dict(config_values)))
     for name in COPIED:
         if (run_dir / name).exists():
             shutil.copy2(run_dir / name, out / name)
@@ -109,7 +118,7 @@ def branch(run_dir: str | Path, out: str | Path, reinit: list[str] = (), reset_o
     save_checkpoint(out, state)
     record = {"source": str(run_dir.resolve()), "env_step": state["loop"]["env_steps"],
               "updates": state["loop"]["updates"], "reinit": list(reinit), "reset_optimizer": list(reset_optimizer),
-              "seed": seed if reinit else None, "reseed": reseed}
+              "seed": seed if reinit else None, "reseed": reseed, CHANGEABLE: agent}
     atomic_write_json(out / BRANCH, record)
     return record
 
@@ -122,19 +131,30 @@ def _names(value: str | None) -> list[str]:
 
 
 def _command(args: list[str]) -> int:
-    options, env_overrides = parse_command_options(args, OPTIONS, ("seed", "reseed"))
+    prefix = f"{CHANGEABLE}."
+    settings = [arg for arg in args if arg.startswith(prefix)]
+    options, env_overrides = parse_command_options([arg for arg in args if arg not in settings], OPTIONS,
+                                                   ("seed", "reseed"))
     missing = [key for key in ("run_dir", "out") if key not in options]
     if missing or env_overrides:
         raise ConfigError("give run_dir=<run> and out=<new folder>" if missing
                           else "a branch keeps its run's env; env.<key> is not an option here")
+    agent = {}
+    for setting in settings:
+        key, sep, value = setting[len(prefix):].partition("=")
+        if not sep:
+            raise ConfigError(f"expected {prefix}<key>=<value>, got '{setting}'")
+        agent[key] = yaml.safe_load(value)
     record = branch(options["run_dir"], options["out"], _names(options.get("reinit")),
-                    _names(options.get("reset_optimizer")), options.get("seed", DEFAULT_SEED), options.get("reseed"))
+                    _names(options.get("reset_optimizer")), options.get("seed", DEFAULT_SEED), options.get("reseed"),
+                    agent)
     changed = ", ".join([*(f"{p} re-drawn" for p in record["reinit"]),
                          *(f"{p}'s Adam state fresh" for p in record["reset_optimizer"]),
-                         *([f"random state of seed {record['reseed']}"] if record["reseed"] is not None else [])])
+                         *([f"random state of seed {record['reseed']}"] if record["reseed"] is not None else []),
+                         *settings])
     print(f"branched {options['run_dir']} at env step {record['env_step']:,} into {options['out']}: "
-          f"{changed or 'nothing replaced'}; train it on with the run's command and run_dir={options['out']}",
-          file=sys.stderr)
+          f"{changed or 'nothing replaced'}; train it on with the run's command"
+          f"{''.join(f' {setting}' for setting in settings)} and run_dir={options['out']}", file=sys.stderr)
     return 0
 
 

@@ -47,3 +47,17 @@ def test_a_sharing_group_steps_shared_parameters_again_from_the_raw_gradient_wit
         torch.testing.assert_close(optimizers.adams["distractor"].state[p]["exp_avg"], 0.1 * distractor[id(p)])
     optimizers.zero_grad()
     assert not optimizers._raw_grads  # a new update starts from new gradients
+
+
+def test_a_loaded_state_keeps_the_moments_and_takes_the_learning_rate_and_epsilon_it_is_loaded_with():
+    torch.manual_seed(0)
+    layer = nn.Linear(3, 2)
+    saved = Optimizers([OptimGroup("actor", [layer], lr=1e-3)], eps=1e-5, clip=100.0)
+    layer(torch.randn(4, 3)).sum().backward()
+    saved.step("actor")
+    loaded = Optimizers([OptimGroup("actor", [layer], lr=4e-5)], eps=1e-7, clip=100.0)
+    loaded.load_state_dict(saved.state_dict())
+    group = loaded.adams["actor"].param_groups[0]
+    assert (group["lr"], group["eps"]) == (4e-5, 1e-7)  # torch's own load would bring back 1e-3 and 1e-5
+    for p in layer.parameters():
+        assert torch.equal(loaded.adams["actor"].state[p]["exp_avg"], saved.adams["actor"].state[p]["exp_avg"])

@@ -35,6 +35,7 @@ class Optimizers:
                  weight_decay: float = 0.0):
         self.clip, self.weight_decay = clip, weight_decay
         self.params = {g.name: g.parameters() for g in groups}
+        self.settings = {g.name: {"lr": g.lr, "eps": eps} for g in groups}
         # fused: one kernel per step on CUDA (the default there); the CPU keeps the per-tensor loop.
         self.adams = {g.name: torch.optim.Adam(self.params[g.name], lr=g.lr, betas=(0.9, 0.999), eps=eps,
                                                fused=fused) for g in groups}
@@ -74,5 +75,9 @@ class Optimizers:
         return {name: adam.state_dict() for name, adam in self.adams.items()}
 
     def load_state_dict(self, state: dict) -> None:
+        """The saved moments and step counts, with this optimiser's learning rates and epsilon: torch's
+        own load would bring back the saved ones, and a branch may have changed them."""
         for name, adam in self.adams.items():
             adam.load_state_dict(state[name])
+            for group in adam.param_groups:
+                group.update(self.settings[name])
