@@ -121,10 +121,10 @@ def test_bad_branches_are_refused_with_what_to_do_before_anything_is_written(sto
 def test_the_command_line_branches_and_says_how_to_train_on(stopped, tmp_path, capsys):
     run, _ = stopped
     assert main([f"run_dir={run}", f"out={tmp_path / 'b'}", "reinit=actor,value", "seed=3", "reseed=4",
-                 "agent.imagine_starts=4"]) == 0
+                 "agent.imagine_starts=4", "agent.actor_lr=2e-5"]) == 0
     err = capsys.readouterr().err
     assert "at env step 500" in err and "actor re-drawn, value re-drawn, random state of seed 4" in err
-    assert f"the run's command agent.imagine_starts=4 and run_dir={tmp_path / 'b'}" in err
+    assert f"the run's command agent.imagine_starts=4 agent.actor_lr=2e-5 and run_dir={tmp_path / 'b'}" in err
     record = json.loads((tmp_path / "b" / "branch.json").read_text())
     assert record["reinit"] == ["actor", "value"] and record["seed"] == 3 and record["reseed"] == 4
-    assert record["agent"] == {"imagine_starts": 4}
+    assert record["agent"] == {"imagine_starts": 4, "actor_lr": 2e-5}  # read as tia.train reads it

@@ -30,7 +30,6 @@ from typing import Any
 
 import numpy as np
 import torch
-import yaml
 
 from tia.agents.agent import Agent
 from tia.cli import run_command
@@ -130,6 +129,17 @@ def _names(value: str | None) -> list[str]:
     return [name.strip() for name in (value or "").strip("[]").split(",") if name.strip()]
 
 
+def _override_value(setting: str) -> Any:
+    """The value of ``key=value`` as ``tia.train``'s command line (Hydra's grammar) reads it: 2e-5 a number."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    try:
+        return OverridesParser.create().parse_override(setting).value()
+    except HydraException as error:
+        raise ConfigError(f"cannot read '{setting}': {error}") from None
+
+
 def _command(args: list[str]) -> int:
     prefix = f"{CHANGEABLE}."
     settings = [arg for arg in args if arg.startswith(prefix)]
@@ -141,10 +151,9 @@ def _command(args: list[str]) -> int:
                           else "a branch keeps its run's env; env.<key> is not an option here")
     agent = {}
     for setting in settings:
-        key, sep, value = setting[len(prefix):].partition("=")
-        if not sep:
+        if "=" not in setting:
             raise ConfigError(f"expected {prefix}<key>=<value>, got '{setting}'")
-        agent[key] = yaml.safe_load(value)
+        agent[setting[len(prefix):].partition("=")[0]] = _override_value(setting)
     record = branch(options["run_dir"], options["out"], _names(options.get("reinit")),
                     _names(options.get("reset_optimizer")), options.get("seed", DEFAULT_SEED), options.get("reseed"),
                     agent)
