@@ -108,6 +108,9 @@ def test_bad_branches_are_refused_with_what_to_do_before_anything_is_written(sto
     assert "unknown config key 'agent.imagine_strats'; valid keys: model_lr" in capsys.readouterr().err
     assert main([f"run_dir={run}", f"out={tmp_path / 'a'}", "agent.imagine_starts"]) == 2
     assert "expected agent.<key>=<value>, got 'agent.imagine_starts'" in capsys.readouterr().err
+    assert main([f"run_dir={run}", f"out={tmp_path / 'a'}", "agnet.imagine_starts=4"]) == 2
+    assert "unknown option 'agnet.imagine_starts'; valid: run_dir, out, reinit, reset_optimizer, seed, reseed, " \
+           "agent.<key>" in capsys.readouterr().err
     assert not (tmp_path / "a").exists()
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "notes.txt").write_text("mine")

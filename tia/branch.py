@@ -144,7 +144,7 @@ def _command(args: list[str]) -> int:
     prefix = f"{CHANGEABLE}."
     settings = [arg for arg in args if arg.startswith(prefix)]
     options, env_overrides = parse_command_options([arg for arg in args if arg not in settings], OPTIONS,
-                                                   ("seed", "reseed"))
+                                                   ("seed", "reseed"), f"{prefix}<key>")
     missing = [key for key in ("run_dir", "out") if key not in options]
     if missing or env_overrides:
         raise ConfigError("give run_dir=<run> and out=<new folder>" if missing

@@ -491,11 +491,12 @@ def env_from_dict(values: dict[str, Any]) -> EnvConfig:
     return env
 
 
-def parse_command_options(args: list[str], options: tuple[str, ...], integers: tuple[str, ...] = ()
-                          ) -> tuple[dict[str, Any], dict[str, Any]]:
+def parse_command_options(args: list[str], options: tuple[str, ...], integers: tuple[str, ...] = (),
+                          settings: str = "env.<key>") -> tuple[dict[str, Any], dict[str, Any]]:
     """(options, env key overrides) of a command's ``key=value`` arguments: ``env.<key>=<yaml>``
     changes an env key, a key of ``options`` is an option (those in ``integers`` parsed as
-    integers), anything else fails with the valid keys."""
+    integers), anything else fails with the valid keys (``settings``: what the command takes besides
+    its options, for that message)."""
     import yaml
 
     found: dict[str, Any] = {}
@@ -514,7 +515,7 @@ def parse_command_options(args: list[str], options: tuple[str, ...], integers: t
         elif key in options:
             found[key] = value
         else:
-            raise ConfigError(f"unknown option '{key}'; valid: {', '.join(options)}, env.<key>")
+            raise ConfigError(f"unknown option '{key}'; valid: {', '.join(options)}, {settings}")
     return found, env_overrides
 
 
