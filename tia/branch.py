@@ -129,34 +129,27 @@ def _names(value: str | None) -> list[str]:
     return [name.strip() for name in (value or "").strip("[]").split(",") if name.strip()]
 
 
-def _override_value(setting: str) -> Any:
-    """The value of ``key=value`` as ``tia.train``'s command line (Hydra's grammar) reads it: 2e-5 a number."""
+def _override_value(value: str) -> Any:
+    """A value as ``tia.train``'s command line (Hydra's grammar) reads it: 2e-5 a number."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
 
     try:
-        return OverridesParser.create().parse_override(setting).value()
+        return OverridesParser.create().parse_override(f"{CHANGEABLE}.key={value}").value()
     except HydraException as error:
-        raise ConfigError(f"cannot read '{setting}': {error}") from None
+        raise ConfigError(f"cannot read '{value}': {error}") from None
 
 
 def _command(args: list[str]) -> int:
-    prefix = f"{CHANGEABLE}."
-    settings = [arg for arg in args if arg.startswith(prefix)]
-    options, env_overrides = parse_command_options([arg for arg in args if arg not in settings], OPTIONS,
-                                                   ("seed", "reseed"), f"{prefix}<key>")
-    missing = [key for key in ("run_dir", "out") if key not in options]
-    if missing or env_overrides:
-        raise ConfigError("give run_dir=<run> and out=<new folder>" if missing
-                          else "a branch keeps its run's env; env.<key> is not an option here")
-    agent = {}
-    for setting in settings:
-        if "=" not in setting:
-            raise ConfigError(f"expected {prefix}<key>=<value>, got '{setting}'")
-        agent[setting[len(prefix):].partition("=")[0]] = _override_value(setting)
+    if any(arg.startswith("env.") for arg in args):
+        raise ConfigError("a branch keeps its run's env; env.<key> is not an option here")
+    options, agent = parse_command_options(args, OPTIONS, ("seed", "reseed"), CHANGEABLE, _override_value)
+    if any(key not in options for key in ("run_dir", "out")):
+        raise ConfigError("give run_dir=<run> and out=<new folder>")
     record = branch(options["run_dir"], options["out"], _names(options.get("reinit")),
                     _names(options.get("reset_optimizer")), options.get("seed", DEFAULT_SEED), options.get("reseed"),
                     agent)
+    settings = [arg for arg in args if arg.startswith(f"{CHANGEABLE}.")]  # as given, for the command to print
     changed = ", ".join([*(f"{p} re-drawn" for p in record["reinit"]),
                          *(f"{p}'s Adam state fresh" for p in record["reset_optimizer"]),
                          *([f"random state of seed {record['reseed']}"] if record["reseed"] is not None else []),

@@ -19,7 +19,7 @@ import types
 import typing
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Union
+from typing import Any, Callable, Literal, Union
 
 
 class ConfigError(ValueError):
@@ -492,21 +492,25 @@ def env_from_dict(values: dict[str, Any]) -> EnvConfig:
 
 
 def parse_command_options(args: list[str], options: tuple[str, ...], integers: tuple[str, ...] = (),
-                          settings: str = "env.<key>") -> tuple[dict[str, Any], dict[str, Any]]:
-    """(options, env key overrides) of a command's ``key=value`` arguments: ``env.<key>=<yaml>``
-    changes an env key, a key of ``options`` is an option (those in ``integers`` parsed as
-    integers), anything else fails with the valid keys (``settings``: what the command takes besides
-    its options, for that message)."""
+                          section: str = "env", read: Callable[[str], Any] | None = None
+                          ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(options, ``section`` key overrides) of a command's ``key=value`` arguments: ``<section>.<key>=<value>``
+    changes a key of that config section (its value read by ``read``, YAML by default), a key of
+    ``options`` is an option (those in ``integers`` parsed as integers), anything else fails with
+    the valid keys."""
     import yaml
 
+    read = read or yaml.safe_load
+    prefix = f"{section}."
     found: dict[str, Any] = {}
-    env_overrides: dict[str, Any] = {}
+    overrides: dict[str, Any] = {}
     for arg in args:
         key, sep, value = arg.partition("=")
         if not sep:
-            raise ConfigError(f"expected key=value, got '{arg}'")
-        if key.startswith("env."):
-            env_overrides[key[4:]] = yaml.safe_load(value)
+            raise ConfigError(f"expected {prefix}<key>=<value>, got '{arg}'" if key.startswith(prefix)
+                              else f"expected key=value, got '{arg}'")
+        if key.startswith(prefix):
+            overrides[key[len(prefix):]] = read(value)
         elif key in integers:
             try:
                 found[key] = int(value)
@@ -515,8 +519,8 @@ def parse_command_options(args: list[str], options: tuple[str, ...], integers: t
         elif key in options:
             found[key] = value
         else:
-            raise ConfigError(f"unknown option '{key}'; valid: {', '.join(options)}, {settings}")
-    return found, env_overrides
+            raise ConfigError(f"unknown option '{key}'; valid: {', '.join(options)}, {prefix}<key>")
+    return found, overrides
 
 
 def env_preset(name: str) -> dict[str, Any]:
