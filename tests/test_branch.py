@@ -94,6 +94,16 @@ def test_a_branch_may_change_how_the_agent_learns_and_trains_on_with_the_changed
     assert deterministic(read_metrics(tmp_path / "branch")) != deterministic(read_metrics(run))
 
 
+def test_a_learning_rate_of_zero_freezes_that_part_while_the_rest_learns_on(stopped, tmp_path):
+    run, config = stopped
+    branch(run, tmp_path / "branch", agent={"value_lr": 0.0})
+    start = {name: group_weights(tmp_path / "branch", config, name) for name in ("value", "actor")}
+    frozen_value = tiny_config("method=tia", "env.distractors=1", "agent.value_lr=0")
+    assert train(frozen_value, tmp_path / "branch", progress=False)
+    assert same(group_weights(tmp_path / "branch", config, "value"), start["value"])
+    assert not same(group_weights(tmp_path / "branch", config, "actor"), start["actor"])
+
+
 def test_bad_branches_are_refused_with_what_to_do_before_anything_is_written(stopped, tmp_path, capsys):
     run, config = stopped
     with pytest.raises(ConfigError, match="unknown part 'critic' in 'reinit'; valid choices: model, distractor, "
