@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -98,6 +99,8 @@ def _line_label(keys: list[str], values: tuple) -> str:
 
 #: Line styles of the training conditions one method is drawn in (colours stay the method's).
 STYLES = ("-", "--", ":", "-.")
+#: Characters of a 7-point caption per inch of figure width, where it wraps.
+CAPTION_CHARS_PER_INCH = 17
 #: A learning curve has converged when its mean over seeds moves (max - min) by less than this share
 #: of its final value over the last fifth of training (the evaluations at or after 80 % of its last step).
 CONVERGED_MOVE = 0.05
@@ -135,6 +138,25 @@ def final_standard_error(part: pd.DataFrame) -> float | None:
     return float(last.std(ddof=1)) / math.sqrt(len(last)) / final
 
 
+def seeds_for_converged_move(part: pd.DataFrame) -> int | None:
+    """About how many seeds a mean curve would need for its move over the last fifth of training to
+    stay under ``CONVERGED_MOVE`` on average, were it flat and its seeds to scatter there as these
+    do: each seed's evaluations about their own mean over the last fifth (the policy's wander and
+    the episodes' scatter, without the seed's fixed offset, which the mean's move does not see
+    either), pooled into one std s; k points of a mean over n seeds range over
+    :func:`expected_range` (k) s / sqrt(n) of it. A rise or fall within the last fifth counts as
+    scatter here, so for a curve still moving this overstates. None where no seed has two points
+    there or the final value is 0."""
+    last, final = _last_fifth(part)
+    points = part[part["step"].isin(last.index)]
+    deviations = points["value"] - points.groupby("run")["value"].transform("mean")  # (seeds x points,)
+    freedom = len(points) - points["run"].nunique()
+    if not final or freedom < 1:
+        return None
+    scatter = math.sqrt(float((deviations**2).sum()) / freedom)
+    return max(1, math.ceil((expected_range(len(last)) * scatter / (CONVERGED_MOVE * final)) ** 2))
+
+
 def evaluation_noise(part: pd.DataFrame, spread: pd.DataFrame) -> float | None:
     """The move over the last fifth of training that the scatter of evaluation episodes alone gives
     a flat mean curve, on average, on :func:`last_fifth_move`'s scale: each of its k points, a mean
@@ -168,10 +190,10 @@ def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, heading:
     spread = _select(ctx.frame[(ctx.frame["source"] == "train")
                                & ctx.frame["metric"].isin([EPISODE_SPREAD, EPISODES])], select)
     provenance: dict[str, Any] = {"metric": metric, "select": select or {}, "panels": {}, "last_fifth_move": {},
-                                  "final_standard_error": {}, "evaluation_noise": {}}
+                                  "final_standard_error": {}, "evaluation_noise": {}, "seeds_for_converged_move": {}}
     for ax, panel in zip(axes, panels):
         rows = frame[frame[key] == panel]
-        provenance["panels"][str(panel)], moves, errors, noises = {}, {}, {}, {}
+        provenance["panels"][str(panel)], moves, errors, noises, seeds = {}, {}, {}, {}, {}
         for values, part in rows.groupby(keys, sort=False, dropna=False):
             label = _line_label(keys, values)
             style = STYLES[conditions.index(tuple(map(str, values[1:]))) % len(STYLES)]
@@ -179,28 +201,35 @@ def curve_figure(ctx: Context, paper_id: str, metric: str, ylabel: str, heading:
             provenance["panels"][str(panel)][label] = sorted(part["run"].dropna().unique().tolist())
             moves[label], errors[label] = last_fifth_move(part), final_standard_error(part)
             noises[label] = evaluation_noise(part, spread[spread["run"].isin(part["run"])])
+            seeds[label] = seeds_for_converged_move(part)
         provenance["last_fifth_move"][str(panel)] = moves
         provenance["final_standard_error"][str(panel)] = errors
         provenance["evaluation_noise"][str(panel)] = noises
+        provenance["seeds_for_converged_move"][str(panel)] = seeds
         ax.text(0.98, 0.02, "\n".join(f"{label}: {move:.1%}{' converged' if move < CONVERGED_MOVE else ''}"
-                                       f"{_bracket(errors[label], noises[label])}" for label, move in moves.items()),
+                                       f"{_bracket(errors[label], noises[label], seeds[label])}"
+                                       for label, move in moves.items()),
                 transform=ax.transAxes, ha="right", va="bottom", fontsize=6, color="dimgrey")
         ax.set_title(f"{_panel_title(key, panel, rows)}; {_seeds(rows, keys)}", fontsize=9)
     finish_figure(fig, axes, "env steps", ylabel, f"{heading}: {_contents(frame, key)}")
-    fig.text(0.5, -0.08, "Bottom right of each panel: how far each mean curve moves over the last fifth of "
-             f"training, as a share of its final value (converged: under {CONVERGED_MOVE:.0%}), and in brackets "
-             "the standard error over seeds of that final value and the move that the scatter of evaluation "
-             "episodes alone would give a flat curve (noise), on the same scale",
+    caption = ("Bottom right of each panel: how far each mean curve moves over the last fifth of training, as a "
+               f"share of its final value (converged: under {CONVERGED_MOVE:.0%}), and in brackets the standard "
+               "error over seeds of that final value, the move that the scatter of evaluation episodes alone would "
+               "give a flat curve (noise), on the same scale, and about how many seeds a flat curve whose seeds "
+               f"scatter over the last fifth as these do would need to move under {CONVERGED_MOVE:.0%}")
+    fig.text(0.5, -0.08, textwrap.fill(caption, int(CAPTION_CHARS_PER_INCH * fig.get_figwidth())),
              ha="center", va="top", fontsize=7, color="dimgrey")
     return save_figure(ctx, paper_id, fig, provenance)
 
 
-def _bracket(error: float | None, noise: float | None) -> str:
+def _bracket(error: float | None, noise: float | None, seeds: int | None) -> str:
     parts = []
     if error is not None:
         parts.append(f"s.e. {error:.1%}")
     if noise is not None:
         parts.append(f"noise {noise:.1%}")
+    if seeds is not None:
+        parts.append(f"seeds for {CONVERGED_MOVE:.0%}: {seeds}")
     return f" ({'; '.join(parts)})" if parts else ""
 
 

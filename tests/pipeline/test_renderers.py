@@ -9,7 +9,7 @@ from pipeline import experiments
 from pipeline.experiments import Evaluation, Experiment, Run
 from pipeline.renderers import RENDERERS, Context
 from pipeline.renderers.common import origin
-from pipeline.renderers.curves import evaluation_noise, final_standard_error, last_fifth_move
+from pipeline.renderers.curves import evaluation_noise, final_standard_error, last_fifth_move, seeds_for_converged_move
 from pipeline.stats import expected_range, iqm_confidence_interval, welch_interval, welch_t_test
 from tia.config import load
 
@@ -111,6 +111,19 @@ def test_learning_curves_say_how_far_each_mean_curve_moves_over_the_last_fifth_o
     provenance = render(store, "fig6", frame)
     assert provenance["last_fifth_move"]["cheetah_run"] == {"Dreamer": 0.0, "TIA": 0.0}
     assert provenance["final_standard_error"]["cheetah_run"] == {"Dreamer": None, "TIA": None}  # one seed each
+
+
+def test_the_convergence_check_says_how_many_seeds_the_curves_scatter_would_need():
+    last_fifth = {"a": [100.0, 110.0, 90.0], "b": [200.0, 190.0, 210.0]}  # at 800, 900, 1000
+    part = pd.DataFrame([{"step": step, "value": value, "run": run} for run, late in last_fifth.items()
+                         for step, value in zip(range(0, 1001, 100), [0.0] * 8 + late)])
+    assert last_fifth_move(part) == 0.0  # the two seeds' swings cancel in this mean, not in general
+    # each seed 10 about its own mean (4 degrees of freedom): 1.693 * 10 / sqrt(n) under 5 % of 150
+    assert seeds_for_converged_move(part) == math.ceil((expected_range(3) * 10.0 / 7.5) ** 2) == 6
+    steady = part.assign(value=part.groupby("step")["value"].transform("mean"))
+    assert seeds_for_converged_move(steady) == 1
+    assert seeds_for_converged_move(part.assign(value=0.0)) is None  # a final value of 0
+    assert seeds_for_converged_move(part[part["step"].isin([0, 1000])]) is None  # one point per seed there
 
 
 def test_the_convergence_check_says_what_move_evaluation_noise_alone_gives(store):
