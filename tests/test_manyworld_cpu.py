@@ -65,16 +65,17 @@ def test_the_numbers_trace_back_to_one_run_of_the_configured_experiment():
 
 
 def test_fig6_shows_how_far_every_curve_moves_over_the_last_fifth_how_far_noise_alone_would_and_the_seeds_needed():
-    moves = json.loads((FIGURES / "manyworld_cpu" / "fig6.json").read_text())["last_fifth_move"]
+    provenance = json.loads((FIGURES / "manyworld_cpu" / "fig6.json").read_text())
+    moves = provenance["last_fifth_move"]
     assert {panel: sorted(curves) for panel, curves in moves.items()} == {
         "0": ["Dreamer"], "1": ["Dreamer", "Dreamer-Inverse", "TIA (λRadv 600)"],
         "2": ["Dreamer", "Dreamer-Inverse", "TIA (λRadv 150)"]}
     assert all(math.isfinite(move) for curves in moves.values() for move in curves.values())
-    noise = json.loads((FIGURES / "manyworld_cpu" / "fig6.json").read_text())["evaluation_noise"]
+    noise = provenance["evaluation_noise"]
     assert {panel: sorted(curves) for panel, curves in noise.items()} == {
         panel: sorted(curves) for panel, curves in moves.items()}
     assert all(0 < value < 1 for curves in noise.values() for value in curves.values())  # every run kept its spread
-    seeds = json.loads((FIGURES / "manyworld_cpu" / "fig6.json").read_text())["seeds_for_converged_move"]
+    seeds = provenance["seeds_for_converged_move"]
     assert {panel: sorted(curves) for panel, curves in seeds.items()} == {
         panel: sorted(curves) for panel, curves in moves.items()}
     assert all(isinstance(n, int) and n >= 1 for curves in seeds.values() for n in curves.values())
