@@ -2,7 +2,7 @@ description: >-
   Why Dreamer and TIA lose on ManyWorld's transfer env: manyworld_cpu's runs with 2 distractors
   (seeds 0-2) evaluated in-domain, on the transfer env (a third block, purple, a colour no run saw
   in training), with a third block of a training colour instead, and with the two training blocks'
-  green swapped for purple. 45 s on a 2-core AMD EPYC with AVX-512 after manyworld_cpu (its
+  green swapped for purple. 0.8 minutes on a 2-core AMD EPYC with AVX-512 after manyworld_cpu (its
   runs, 12 more evaluations); on its own it trains those 6 runs first.
 outputs: [table4]
 # manyworld_cpu's settings, so that its runs with 2 distractors are these runs (the same keys).

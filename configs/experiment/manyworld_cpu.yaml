@@ -3,7 +3,7 @@ description: >-
   2-core CPU: the miniature's settings at 25,000 env steps (its 22,500 stop where TIA takes off)
   with an imagination horizon of 30 and each of TIA's two models at Dreamer's size (2.3 times
   Dreamer's world model; the paper matches them), 5 seeds per cell, 10-episode training-time
-  evaluations. About 2.2 hours on a 2-core AMD EPYC with AVX-512 (two jobs at a time).
+  evaluations. 127 minutes on a 2-core AMD EPYC with AVX-512 (two jobs at a time).
 outputs: [table4, fig6, fig8, fig5]
 # The miniature's settings (one set for every method, chosen on seeds 100 and up; docs/manyworld_cpu.md
 # has the runs behind each choice) at 25,000 env steps instead of its 22,500, and TIA's model size:

@@ -3,7 +3,7 @@ description: >-
   settings: TIA with 2 distractors and Table 2's lambdas (success; the run manyworld_cpu trains for
   seed 0), with lambda_Os ten times larger (the distractor model takes over the reconstruction,
   failure type 1) and with lambda_Radv a hundred times smaller (the distractor model is free to take
-  the reward-relevant features). Two runs of its own, 11.8 minutes on a 2-core AMD EPYC
+  the reward-relevant features). Two runs of its own, 12.8 minutes on a 2-core AMD EPYC
   with AVX-512 (two at a time, with TIA's models at Dreamer's size as in manyworld_cpu).
 outputs: [fig12]
 # manyworld_cpu's settings, so that its first condition is manyworld_cpu's TIA run of seed 0.
