@@ -94,6 +94,20 @@ def test_a_branch_may_change_how_the_agent_learns_and_trains_on_with_the_changed
     assert deterministic(read_metrics(tmp_path / "branch")) != deterministic(read_metrics(run))
 
 
+def test_a_finished_run_branched_with_more_steps_trains_on_past_its_end(stopped, tmp_path, capsys):
+    run, config = stopped
+    assert train(config, run, progress=False)  # finished at its 750 env steps
+    assert main([f"run_dir={run}", f"out={tmp_path / 'longer'}", "budget.steps=1250"]) == 0
+    assert f"the run's command budget.steps=1250 and run_dir={tmp_path / 'longer'}" in capsys.readouterr().err
+    assert json.loads((tmp_path / "longer" / "branch.json").read_text())["budget_steps"] == 1250
+    longer = tiny_config("method=tia", "env.distractors=1", "budget.steps=1250")
+    assert train(longer, tmp_path / "longer", progress=False)
+    past, continued = deterministic(read_metrics(run)), deterministic(read_metrics(tmp_path / "longer"))
+    assert continued[:len(past)] == past  # the branch's first 750 env steps are the run's
+    assert max(line["env_step"] for line in continued) == 1250
+    assert max(line.get("updates", 0) for line in continued) > max(line.get("updates", 0) for line in past)
+
+
 def test_a_learning_rate_of_zero_freezes_that_part_while_the_rest_learns_on(stopped, tmp_path):
     run, config = stopped
     branch(run, tmp_path / "branch", agent={"value_lr": 0.0})
@@ -120,14 +134,19 @@ def test_bad_branches_are_refused_with_what_to_do_before_anything_is_written(sto
     assert "expected agent.<key>=<value>, got 'agent.imagine_starts'" in capsys.readouterr().err
     assert main([f"run_dir={run}", f"out={tmp_path / 'a'}", "agnet.imagine_starts=4"]) == 2
     assert "unknown option 'agnet.imagine_starts'; valid: run_dir, out, reinit, reset_optimizer, seed, reseed, " \
-           "agent.<key>" in capsys.readouterr().err
+           "budget.steps, agent.<key>" in capsys.readouterr().err
+    assert main([f"run_dir={run}", f"out={tmp_path / 'a'}", "budget.steps=lots"]) == 2
+    assert "'budget.steps' must be an integer, got 'lots'" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match="budget.steps=500 leaves nothing to train: the checkpoint of .* is at env "
+                                          "step 500"):
+        branch(run, tmp_path / "a", steps=500)
     assert not (tmp_path / "a").exists()
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "notes.txt").write_text("mine")
     with pytest.raises(ConfigError, match="is not empty"):
         branch(run, tmp_path / "full")
     assert train(config, run, progress=False)
-    with pytest.raises(ConfigError, match="is finished.*stop_at=<env step>"):
+    with pytest.raises(ConfigError, match="is finished.*give budget.steps=<more env steps>.*stop_at=<env step>"):
         branch(run, tmp_path / "b")
 
 

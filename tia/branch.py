@@ -3,7 +3,7 @@ replaced, to ask what in a run's state decides its future (which part, re-drawn,
 
     python -m tia.train <overrides> run_dir=runs/a stop_at=10250     # a checkpoint to branch from
     python -m tia.branch run_dir=runs/a out=runs/a_value reinit=value [reset_optimizer=actor,value]
-                         [seed=1000] [reseed=<n>] [agent.<key>=<value> ...]
+                         [seed=1000] [reseed=<n>] [budget.steps=<n>] [agent.<key>=<value> ...]
     python -m tia.train <the same overrides> run_dir=runs/a_value     # trains the branch on
 
 A part is an optimiser group of the run's agent: ``model`` (for TIA the task model), TIA's
@@ -13,11 +13,12 @@ gives a part a fresh Adam state and keeps its weights. ``reseed`` replaces the r
 (torch's generator and the replay sampler's) with that of seed ``reseed``: other draws from the same
 state. ``agent.<key>=<value>`` changes how the agent learns from here on (``agent.imagine_starts=256``,
 ``agent.actor_lr=4e-5``: any key of the config's agent section; a re-drawn part is drawn with the
-changed settings). Everything else (the replay, the counters, the metrics so far, the rest of the
-weights and their Adam states) is the checkpoint's, so that a branch with nothing replaced trains on
-as the run itself would. The branch records what it changed in ``branch.json``; its ``config.yaml``
-is the run's with the agent's changes, so that the run's own command, with those changes added,
-resumes it.
+changed settings). ``budget.steps=<n>`` moves the run's end: a finished run branched with more env
+steps than it has trains on past its end (do its curves still move?). Everything else (the replay,
+the counters, the metrics so far, the rest of the weights and their Adam states) is the
+checkpoint's, so that a branch with nothing replaced trains on as the run itself would. The branch
+records what it changed in ``branch.json``; its ``config.yaml`` is the run's with the agent's and the
+budget's changes, so that the run's own command, with those changes added, resumes it.
 """
 
 from __future__ import annotations
@@ -68,22 +69,30 @@ def _check_parts(names: list[str], valid: list[str], key: str) -> None:
 
 
 def branch(run_dir: str | Path, out: str | Path, reinit: list[str] = (), reset_optimizer: list[str] = (),
-           seed: int = DEFAULT_SEED, reseed: int | None = None, agent: dict[str, Any] | None = None) -> dict[str, Any]:
+           seed: int = DEFAULT_SEED, reseed: int | None = None, agent: dict[str, Any] | None = None,
+           steps: int | None = None) -> dict[str, Any]:
     """Write the branch of ``run_dir``'s latest checkpoint to ``out`` (see the module docstring), with
-    the agent settings ``agent`` changed; returns what ``branch.json`` records."""
+    the agent settings ``agent`` changed and, with ``steps``, the budget's env steps; returns what
+    ``branch.json`` records."""
     run_dir, out = Path(run_dir), Path(out)
     config_values = read_config(run_dir)
     agent = dict(agent or {})
     config_values = {**config_values, CHANGEABLE: {**config_values[CHANGEABLE], **agent}}
-    if is_done(run_dir):
+    if is_done(run_dir) and steps is None:
         raise ConfigError(f"{run_dir} is finished: a branch of its last state would have nothing left to train; "
-                          "stop the run earlier (python -m tia.train ... stop_at=<env step>) and branch that")
+                          "give budget.steps=<more env steps> to train on past its end, or stop the run earlier "
+                          "(python -m tia.train ... stop_at=<env step>) and branch that")
     if out.exists() and any(out.iterdir()):
         raise ConfigError(f"{out} is not empty; a branch goes to a new folder")
     loaded = load_checkpoint(run_dir, fallback=False)
     if loaded is None:
         raise RunDirError(f"{run_dir / CHECKPOINT} does not exist: the run has no state to branch from yet")
     state = loaded[0]
+    if steps is not None:
+        if steps <= state["loop"]["env_steps"]:
+            raise ConfigError(f"budget.steps={steps} leaves nothing to train: the checkpoint of {run_dir} is at env "
+                              f"step {state['loop']['env_steps']:,}")
+        config_values["budget"] = {**config_values["budget"], "steps": steps}
     learner, fresh = build_agents(config_values, seed)  # the agent keys are checked here, before anything is written
     parts = [group.name for group in learner.groups]
     _check_parts(list(reinit), parts, "reinit")
@@ -117,12 +126,13 @@ def branch(run_dir: str | Path, out: str | Path, reinit: list[str] = (), reset_o
     save_checkpoint(out, state)
     record = {"source": str(run_dir.resolve()), "env_step": state["loop"]["env_steps"],
               "updates": state["loop"]["updates"], "reinit": list(reinit), "reset_optimizer": list(reset_optimizer),
-              "seed": seed if reinit else None, "reseed": reseed, CHANGEABLE: agent}
+              "seed": seed if reinit else None, "reseed": reseed, CHANGEABLE: agent, "budget_steps": steps}
     atomic_write_json(out / BRANCH, record)
     return record
 
 
-OPTIONS = ("run_dir", "out", "reinit", "reset_optimizer", "seed", "reseed")
+STEPS = "budget.steps"
+OPTIONS = ("run_dir", "out", "reinit", "reset_optimizer", "seed", "reseed", STEPS)
 
 
 def _names(value: str | None) -> list[str]:
@@ -143,13 +153,13 @@ def _override_value(value: str) -> Any:
 def _command(args: list[str]) -> int:
     if any(arg.startswith("env.") for arg in args):
         raise ConfigError("a branch keeps its run's env; env.<key> is not an option here")
-    options, agent = parse_command_options(args, OPTIONS, ("seed", "reseed"), CHANGEABLE, _override_value)
+    options, agent = parse_command_options(args, OPTIONS, ("seed", "reseed", STEPS), CHANGEABLE, _override_value)
     if any(key not in options for key in ("run_dir", "out")):
         raise ConfigError("give run_dir=<run> and out=<new folder>")
     record = branch(options["run_dir"], options["out"], _names(options.get("reinit")),
                     _names(options.get("reset_optimizer")), options.get("seed", DEFAULT_SEED), options.get("reseed"),
-                    agent)
-    settings = [arg for arg in args if arg.startswith(f"{CHANGEABLE}.")]  # as given, for the command to print
+                    agent, options.get(STEPS))
+    settings = [arg for arg in args if arg.startswith((f"{CHANGEABLE}.", f"{STEPS}="))]  # as given, for the command
     changed = ", ".join([*(f"{p} re-drawn" for p in record["reinit"]),
                          *(f"{p}'s Adam state fresh" for p in record["reset_optimizer"]),
                          *([f"random state of seed {record['reseed']}"] if record["reseed"] is not None else []),

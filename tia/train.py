@@ -197,6 +197,8 @@ class Trainer:
         count = loop.pop("update_count", 0)
         loop.setdefault("update_counts", dict.fromkeys(loop["update_sums"], count))
         self.loop = LoopState(**loop)
+        if not self.config.budget.media_every:  # media only at the end, which a branch may have moved (budget.steps)
+            self.loop.next_media = self.config.budget.steps
         torch.set_rng_state(state["rng"]["torch"])
         if state["rng"].get("cuda") is not None and self.device.type == "cuda":
             torch.cuda.set_rng_state(state["rng"]["cuda"], self.device)
