@@ -167,7 +167,7 @@ class Trainer:
         self.sampler = np.random.default_rng(derive_seed(config.seed, REPLAY_SAMPLING))
         self.loop = LoopState(next_train=budget.prefill, next_eval=budget.prefill,
                               next_log=budget.log_every, next_checkpoint=budget.checkpoint_every,
-                              next_media=budget.media_every or budget.steps)
+                              next_media=budget.media_every)
         self._restore()
         self.tensorboard = TensorBoardLog(run_dir, self.loop.env_steps, to_dict(config)) \
             if config.logger == "tensorboard" else None
@@ -197,8 +197,6 @@ class Trainer:
         count = loop.pop("update_count", 0)
         loop.setdefault("update_counts", dict.fromkeys(loop["update_sums"], count))
         self.loop = LoopState(**loop)
-        if not self.config.budget.media_every:  # media only at the end, which a branch may have moved (budget.steps)
-            self.loop.next_media = self.config.budget.steps
         torch.set_rng_state(state["rng"]["torch"])
         if state["rng"].get("cuda") is not None and self.device.type == "cuda":
             torch.cuda.set_rng_state(state["rng"]["cuda"], self.device)
@@ -328,7 +326,8 @@ class Trainer:
             if loop.env_steps >= loop.next_log:
                 self.log()
                 loop.next_log = next_threshold(loop.next_log, loop.env_steps, budget.log_every)
-            if loop.env_steps >= loop.next_media and loop.env_steps < budget.steps:
+            # The run's end dumps its media in finish(), whatever media_every says (0: only there).
+            if budget.media_every and loop.next_media <= loop.env_steps < budget.steps:
                 self.dump_media()
                 loop.next_media = next_threshold(loop.next_media, loop.env_steps, budget.media_every)
             if loop.env_steps >= loop.next_checkpoint:
